@@ -1,0 +1,256 @@
+"""The PyBullet side of the simulator: the robot body, the floor and spawned objects.
+
+Only this module talks to PyBullet. Arrays are in the order of `actuated_joint_names`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet
+import pybullet_data
+
+END_EFFECTOR_LINKS = {"left": "left_end_effector", "right": "right_end_effector"}
+STAND_CLEARANCE_M = 0.01  # wheels this far above the floor when held in the stand
+
+
+class WorldError(ValueError):
+    """A request the world cannot carry out (unknown arm, bad geometry, ...)."""
+
+
+@dataclass(frozen=True)
+class WallSegment:
+    """A straight wall from (x0, y0) to (x1, y1) in the world frame [m]."""
+
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+
+
+class PyBulletWorld:
+    """A headless PyBullet world holding one uBot-5.
+
+    `mode` "stand": the base is held fixed (the thesis's grasp experiments), wheels free.
+    """
+
+    def __init__(self, urdf_path: Path, time_step_s: float, mode: str = "stand"):
+        if mode != "stand":
+            raise WorldError(f"unknown simulator mode '{mode}' (available: stand)")
+        self.time_step_s = time_step_s
+        self.mode = mode
+        self._client = pybullet.connect(pybullet.DIRECT)
+        self._p = _ClientBound(self._client)
+        self._urdf_path = Path(urdf_path)
+        self._objects: dict[str, list[int]] = {}
+        self._object_counter = 0
+        self._build()
+
+    def _build(self) -> None:
+        p = self._p
+        p.resetSimulation()
+        p.setGravity(0.0, 0.0, -9.81)
+        p.setPhysicsEngineParameter(fixedTimeStep=self.time_step_s, numSubSteps=0,
+                                    numSolverIterations=50, deterministicOverlappingPairs=1)
+        p.setAdditionalSearchPath(pybullet_data.getDataPath())
+        self.floor_id = p.loadURDF("plane.urdf")
+        wheel_radius = self._wheel_radius_from_urdf()
+        self.base_height_m = wheel_radius + STAND_CLEARANCE_M
+        self.robot_id = p.loadURDF(str(self._urdf_path), basePosition=(0.0, 0.0, self.base_height_m),
+                                   useFixedBase=True,
+                                   flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        self._index_joints()
+        # Disable PyBullet's default velocity motors; friction motors are set every step.
+        p.setJointMotorControlArray(self.robot_id, self.joint_indices, pybullet.VELOCITY_CONTROL,
+                                    targetVelocities=[0.0] * self.num_joints,
+                                    forces=[0.0] * self.num_joints)
+        for link in range(-1, p.getNumJoints(self.robot_id)):
+            p.changeDynamics(self.robot_id, link, linearDamping=0.0, angularDamping=0.0,
+                             jointDamping=0.0)
+        self._objects.clear()
+
+    def _wheel_radius_from_urdf(self) -> float:
+        import xml.etree.ElementTree as ET
+
+        root = ET.parse(self._urdf_path).getroot()
+        for link in root.iter("link"):
+            if link.get("name") == "left_wheel_link":
+                cylinder = link.find("collision/geometry/cylinder")
+                if cylinder is not None:
+                    return float(cylinder.get("radius"))
+        raise WorldError(f"{self._urdf_path}: no left_wheel_link cylinder")
+
+    def _index_joints(self) -> None:
+        p = self._p
+        names, indices, lower, upper, max_velocity = [], [], [], [], []
+        self.link_index: dict[str, int] = {}
+        for j in range(p.getNumJoints(self.robot_id)):
+            info = p.getJointInfo(self.robot_id, j)
+            self.link_index[info[12].decode()] = j
+            if info[2] != pybullet.JOINT_REVOLUTE:
+                continue
+            names.append(info[1].decode())
+            indices.append(j)
+            lo, hi = info[8], info[9]
+            if hi <= lo:  # continuous joint
+                lo, hi = -math.inf, math.inf
+            lower.append(lo)
+            upper.append(hi)
+            max_velocity.append(info[11])
+        self.actuated_joint_names = tuple(names)
+        self.joint_indices = indices
+        self.num_joints = len(indices)
+        self.lower_limits_rad = np.array(lower)
+        self.upper_limits_rad = np.array(upper)
+        self.max_velocity_rad_s = np.array(max_velocity)
+
+    def reset(self) -> None:
+        """Rebuild the world: robot at the zero posture, objects removed."""
+        self._build()
+
+    def set_joint_positions(self, positions_rad: np.ndarray) -> None:
+        for j, q in zip(self.joint_indices, positions_rad):
+            self._p.resetJointState(self.robot_id, j, float(q), 0.0)
+
+    def read_joints(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint positions [rad] and velocities [rad/s]."""
+        states = self._p.getJointStates(self.robot_id, self.joint_indices)
+        q = np.fromiter((s[0] for s in states), float, self.num_joints)
+        qd = np.fromiter((s[1] for s in states), float, self.num_joints)
+        return q, qd
+
+    def apply_joint_torques(self, torques_nm: np.ndarray, friction_limits_nm: np.ndarray) -> None:
+        """Motor torques for the next step, and the static/kinetic friction each joint can give."""
+        p = self._p
+        p.setJointMotorControlArray(self.robot_id, self.joint_indices, pybullet.VELOCITY_CONTROL,
+                                    targetVelocities=self._zeros, forces=friction_limits_nm.tolist())
+        p.setJointMotorControlArray(self.robot_id, self.joint_indices, pybullet.TORQUE_CONTROL,
+                                    forces=torques_nm.tolist())
+
+    @property
+    def _zeros(self) -> list[float]:
+        return [0.0] * self.num_joints
+
+    def apply_link_force(self, link_name: str, force_world_n: np.ndarray) -> None:
+        """An external force at a link's frame origin for the next step, world frame [N]."""
+        link = self.link_index[link_name]
+        position = self._p.getLinkState(self.robot_id, link)[4]
+        self._p.applyExternalForce(self.robot_id, link, force_world_n.tolist(), position,
+                                   pybullet.WORLD_FRAME)
+
+    def step(self) -> None:
+        self._p.stepSimulation()
+
+    def link_pose(self, link_name: str) -> tuple[np.ndarray, np.ndarray]:
+        """World position [m] and orientation (x, y, z, w) of a link frame."""
+        state = self._p.getLinkState(self.robot_id, self.link_index[link_name],
+                                     computeForwardKinematics=True)
+        return np.array(state[4]), np.array(state[5])
+
+    def base_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        position, orientation = self._p.getBasePositionAndOrientation(self.robot_id)
+        return np.array(position), np.array(orientation)
+
+    def rotation_world_from_base(self) -> np.ndarray:
+        _, orientation = self._p.getBasePositionAndOrientation(self.robot_id)
+        return np.array(self._p.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+
+    # Objects --------------------------------------------------------------------------------
+    def _new_name(self, kind: str) -> str:
+        self._object_counter += 1
+        return f"{kind}_{self._object_counter}"
+
+    def spawn_walls(self, segments: list[WallSegment], thickness_m: float,
+                    height_m: float) -> list[str]:
+        if thickness_m <= 0 or height_m <= 0:
+            raise WorldError("wall thickness and height must be positive")
+        names = []
+        for seg in segments:
+            length = math.hypot(seg.x1 - seg.x0, seg.y1 - seg.y0)
+            if not math.isfinite(length) or length <= 0:
+                raise WorldError(f"degenerate wall segment {seg}")
+            half = (length / 2 + thickness_m / 2, thickness_m / 2, height_m / 2)
+            shape = self._p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
+            visual = self._p.createVisualShape(pybullet.GEOM_BOX, halfExtents=half,
+                                               rgbaColor=(0.55, 0.45, 0.35, 1))
+            yaw = math.atan2(seg.y1 - seg.y0, seg.x1 - seg.x0)
+            body = self._p.createMultiBody(
+                baseMass=0.0, baseCollisionShapeIndex=shape, baseVisualShapeIndex=visual,
+                basePosition=((seg.x0 + seg.x1) / 2, (seg.y0 + seg.y1) / 2, height_m / 2),
+                baseOrientation=self._p.getQuaternionFromEuler((0.0, 0.0, yaw)))
+            name = self._new_name("wall")
+            self._objects[name] = [body]
+            names.append(name)
+        return names
+
+    def spawn_bucket(self, diameter_m: float, height_m: float, mass_kg: float,
+                     lateral_friction: float, position_m: np.ndarray) -> str:
+        if min(diameter_m, height_m, mass_kg, lateral_friction) <= 0:
+            raise WorldError("bucket diameter, height, mass and friction must be positive")
+        radius = diameter_m / 2
+        shape = self._p.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius,
+                                             height=height_m)
+        visual = self._p.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius,
+                                           length=height_m, rgbaColor=(0.2, 0.4, 0.8, 1))
+        body = self._p.createMultiBody(
+            baseMass=mass_kg, baseCollisionShapeIndex=shape, baseVisualShapeIndex=visual,
+            basePosition=(float(position_m[0]), float(position_m[1]),
+                          float(position_m[2]) + height_m / 2))
+        self._p.changeDynamics(body, -1, lateralFriction=lateral_friction)
+        name = self._new_name("bucket")
+        self._objects[name] = [body]
+        return name
+
+    def remove_objects(self, names: list[str] | None = None) -> int:
+        targets = list(self._objects) if not names else names
+        unknown = [n for n in targets if n not in self._objects]
+        if unknown:
+            raise WorldError(f"unknown objects {unknown} (spawned: {sorted(self._objects)})")
+        for name in targets:
+            for body in self._objects.pop(name):
+                self._p.removeBody(body)
+        return len(targets)
+
+    def object_names(self) -> list[str]:
+        return sorted(self._objects)
+
+    def object_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        body = self._objects[name][0]
+        position, orientation = self._p.getBasePositionAndOrientation(body)
+        return np.array(position), np.array(orientation)
+
+    def contacts_with_robot(self) -> list[tuple[str, np.ndarray, np.ndarray, float]]:
+        """(robot link name, position on robot [m], normal into the robot, force [N]) per contact."""
+        names = {index: name for name, index in self.link_index.items()}
+        names[-1] = "base_link"
+        out = []
+        for c in self._p.getContactPoints(bodyA=self.robot_id):
+            if c[2] == self.robot_id:
+                continue
+            out.append((names.get(c[3], str(c[3])), np.array(c[5]), np.array(c[7]), c[9]))
+        return out
+
+    def close(self) -> None:
+        if self._client is not None and pybullet.isConnected(self._client):
+            pybullet.disconnect(self._client)
+        self._client = None
+
+
+class _ClientBound:
+    """pybullet functions with this world's physicsClientId filled in."""
+
+    def __init__(self, client: int):
+        self._client = client
+
+    def __getattr__(self, name):
+        function = getattr(pybullet, name)
+
+        def bound(*args, **kwargs):
+            return function(*args, physicsClientId=self._client, **kwargs)
+
+        bound.__name__ = name
+        setattr(self, name, bound)
+        return bound

@@ -1,0 +1,333 @@
+"""ROS 2 node around the simulator core: publishes sensors, takes commands, serves fixtures.
+
+Topics (names relative, so namespaces and remapping work):
+  joint_states      sensor_msgs/JointState  encoder position [rad] and velocity [rad/s]
+  motor_currents    sensor_msgs/JointState  effort = measured motor current [A]
+  odom              nav_msgs/Odometry       from the wheel encoders
+  /clock            rosgraph_msgs/Clock     simulated time
+  joint_position_commands  sensor_msgs/JointState (name, position [rad], optional velocity)
+  joint_current_commands   sensor_msgs/JointState (name, effort = current reference [A])
+  cmd_vel           geometry_msgs/Twist
+  /sim/truth/...    ground truth for scoring only
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Twist, WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from ubot5_interfaces.srv import ApplyEndpointForce, RemoveObjects, SpawnBucket, SpawnWalls
+
+from ubot5_sim.log_throttle import KeyedThrottle
+from ubot5_sim.maze_file import load_maze_segments
+from ubot5_sim.pacing import RealTimeFactorReport, RealTimePacer
+from ubot5_sim.pybullet_world import WallSegment, WorldError
+from ubot5_sim.simulator import SimCommandError, SimConfig, Ubot5Simulator
+
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def _stamp(time_s: float) -> Time:
+    sec = int(time_s)
+    return Time(sec=sec, nanosec=int(round((time_s - sec) * 1e9)) % 1_000_000_000)
+
+
+class SimNode(Node):
+    def __init__(self):
+        super().__init__("sim_node")
+        p = self._declare_parameters()
+        self.sim = Ubot5Simulator(SimConfig(
+            physics_rate_hz=p["physics_rate_hz"], mode=p["mode"], seed=p["seed"],
+            current_command_timeout_s=p["current_command_timeout_s"],
+            cmd_vel_timeout_s=p["cmd_vel_timeout_s"]))
+        self._params = p
+        self._steps_per_publish = max(1, round(p["physics_rate_hz"] / p["publish_rate_hz"]))
+        self._publishes_per_truth = max(1, round(p["publish_rate_hz"] / p["truth_rate_hz"]))
+        self._lock = threading.Lock()
+        self._throttle = KeyedThrottle(interval_s=2.0)
+        self._running = True
+        self._names = list(self.sim.joint_names)
+
+        self._joint_pub = self.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
+        self._current_pub = self.create_publisher(JointState, "motor_currents",
+                                                  qos_profile_sensor_data)
+        self._odom_pub = self.create_publisher(Odometry, "odom", qos_profile_sensor_data)
+        self._clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
+        self._truth_current_pub = self.create_publisher(JointState, "/sim/truth/motor_currents", 10)
+        self._truth_force_pubs = {
+            arm: self.create_publisher(WrenchStamped, f"/sim/truth/{arm}_arm/applied_force", 10)
+            for arm in ("left", "right")}
+        self._truth_pose_pub = self.create_publisher(Odometry, "/sim/truth/base_pose", 10)
+
+        self.create_subscription(JointState, "joint_position_commands", self._on_position_command,
+                                 COMMAND_QOS)
+        self.create_subscription(JointState, "joint_current_commands", self._on_current_command,
+                                 COMMAND_QOS)
+        self.create_subscription(Twist, "cmd_vel", self._on_cmd_vel, COMMAND_QOS)
+        self.create_service(ApplyEndpointForce, "/sim/apply_endpoint_force", self._on_apply_force)
+        self.create_service(SpawnWalls, "/sim/spawn_walls", self._on_spawn_walls)
+        self.create_service(SpawnBucket, "/sim/spawn_bucket", self._on_spawn_bucket)
+        self.create_service(RemoveObjects, "/sim/remove_objects", self._on_remove_objects)
+        self.create_service(Trigger, "/sim/reset", self._on_reset)
+
+        self._thread = threading.Thread(target=self._run, name="physics", daemon=True)
+        self._thread.start()
+        self.get_logger().info(
+            f"uBot-5 simulator up: mode {p['mode']}, seed {p['seed']}, physics "
+            f"{p['physics_rate_hz']:.0f} Hz, publishing {p['publish_rate_hz']:.0f} Hz, "
+            f"real-time factor {p['real_time_factor']:g}; {len(self._names)} joints")
+
+    def _declare_parameters(self) -> dict:
+        def declare(name, default, description, low=None, high=None):
+            descriptor = ParameterDescriptor(description=description)
+            if low is not None:
+                descriptor.floating_point_range = [FloatingPointRange(from_value=low,
+                                                                      to_value=high)]
+            return self.declare_parameter(name, default, descriptor).value
+
+        p = {
+            "mode": declare("mode", "stand", "stand: base held fixed (thesis grasp set-up)"),
+            "seed": declare("seed", 0, "seed of this robot's hardware errors"),
+            "physics_rate_hz": declare("physics_rate_hz", 2000.0,
+                                       "physics and servo rate [Hz]", 1000.0, 20000.0),
+            "publish_rate_hz": declare("publish_rate_hz", 500.0,
+                                       "sensor publication rate [Hz]", 1.0, 20000.0),
+            "truth_rate_hz": declare("truth_rate_hz", 100.0, "ground-truth topic rate [Hz]",
+                                     1.0, 20000.0),
+            "real_time_factor": declare("real_time_factor", 1.0,
+                                        "simulated/wall time; 0 = as fast as possible", 0.0,
+                                        1000.0),
+            "current_command_timeout_s": declare(
+                "current_command_timeout_s", 0.1,
+                "joints in current mode hold position when commands stop this long [s]",
+                0.001, 10.0),
+            "cmd_vel_timeout_s": declare("cmd_vel_timeout_s", 0.5,
+                                         "wheels stop when cmd_vel stops this long [s]",
+                                         0.01, 10.0),
+            "rtf_report_period_s": declare(
+                "rtf_report_period_s", 10.0,
+                "log the achieved real-time factor this often (wall time) [s]; 0 = never",
+                0.0, 3600.0),
+            "base_frame_id": declare("base_frame_id", "base_link", "robot base frame (REP 105)"),
+            "odom_frame_id": declare("odom_frame_id", "odom", "odometry frame (REP 105)"),
+            "world_frame_id": declare("world_frame_id", "world", "ground-truth world frame"),
+            "wall_thickness_m": declare("wall_thickness_m", 0.05, "default wall thickness [m]",
+                                        0.001, 1.0),
+            "wall_height_m": declare("wall_height_m", 0.8, "default wall height [m]", 0.01, 3.0),
+        }
+        if p["publish_rate_hz"] > p["physics_rate_hz"]:
+            raise ValueError("publish_rate_hz must not exceed physics_rate_hz")
+        return p
+
+    # Physics thread -------------------------------------------------------------------------
+    def _run(self) -> None:
+        pacer = RealTimePacer(self._params["real_time_factor"])
+        report = RealTimeFactorReport(self._params["rtf_report_period_s"])
+        publishes = 0
+        while self._running and rclpy.ok():
+            with self._lock:
+                self.sim.step(self._steps_per_publish)
+                self._publish_sensors()
+                if publishes % self._publishes_per_truth == 0:
+                    self._publish_truth()
+                timeouts, self.sim.timeouts = self.sim.timeouts, []
+                now_s = self.sim.time_s
+            for text in timeouts:
+                self._warn(text)
+            publishes += 1
+            pacer.wait(now_s)
+            text = report.update(now_s)
+            if text:
+                self.get_logger().info(text)
+
+    def _joint_msg(self, stamp: Time, position=None, velocity=None, effort=None) -> JointState:
+        msg = JointState()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self._params["base_frame_id"]
+        msg.name = self._names
+        if position is not None:
+            msg.position = position.tolist()
+        if velocity is not None:
+            msg.velocity = velocity.tolist()
+        if effort is not None:
+            msg.effort = effort.tolist()
+        return msg
+
+    def _publish_sensors(self) -> None:
+        stamp = _stamp(self.sim.time_s)
+        q, qd = self.sim.joint_state()
+        self._joint_pub.publish(self._joint_msg(stamp, q, qd))
+        self._current_pub.publish(self._joint_msg(stamp, effort=self.sim.measured_currents_a()))
+        self._odom_pub.publish(self._odom_msg(stamp))
+        self._clock_pub.publish(Clock(clock=stamp))
+
+    def _odom_msg(self, stamp: Time) -> Odometry:
+        odom = self.sim.odometry
+        msg = Odometry()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self._params["odom_frame_id"]
+        msg.child_frame_id = self._params["base_frame_id"]
+        msg.pose.pose.position.x = odom.pose.x_m
+        msg.pose.pose.position.y = odom.pose.y_m
+        msg.pose.pose.orientation.z = float(np.sin(odom.pose.yaw_rad / 2))
+        msg.pose.pose.orientation.w = float(np.cos(odom.pose.yaw_rad / 2))
+        msg.twist.twist.linear.x = odom.linear_velocity_m_s
+        msg.twist.twist.angular.z = odom.angular_velocity_rad_s
+        return msg
+
+    def _publish_truth(self) -> None:
+        stamp = _stamp(self.sim.time_s)
+        self._truth_current_pub.publish(self._joint_msg(stamp, effort=self.sim.true_current_a))
+        world_from_base = self.sim.world.rotation_world_from_base()
+        for arm, force_world in self.sim.applied_endpoint_forces_world_n().items():
+            msg = WrenchStamped()
+            msg.header.stamp = stamp
+            msg.header.frame_id = self._params["base_frame_id"]
+            fx, fy, fz = (world_from_base.T @ force_world).tolist()
+            msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = fx, fy, fz
+            self._truth_force_pubs[arm].publish(msg)
+        position, orientation = self.sim.world.base_pose()
+        pose = Odometry()
+        pose.header.stamp = stamp
+        pose.header.frame_id = self._params["world_frame_id"]
+        pose.child_frame_id = self._params["base_frame_id"]
+        (pose.pose.pose.position.x, pose.pose.pose.position.y,
+         pose.pose.pose.position.z) = position.tolist()
+        (pose.pose.pose.orientation.x, pose.pose.pose.orientation.y,
+         pose.pose.pose.orientation.z, pose.pose.pose.orientation.w) = orientation.tolist()
+        self._truth_pose_pub.publish(pose)
+
+    # Commands -------------------------------------------------------------------------------
+    def _warn(self, text: str) -> None:
+        admitted = self._throttle.admit(text)
+        if admitted is not None:
+            self.get_logger().warning(admitted)
+
+    def _command(self, apply, *args) -> None:
+        try:
+            with self._lock:
+                warnings = apply(*args)
+        except SimCommandError as exc:
+            self._warn(f"command rejected: {exc}")
+            return
+        for text in warnings:
+            self._warn(text)
+
+    def _on_position_command(self, msg: JointState) -> None:
+        velocity = msg.velocity if len(msg.velocity) else None
+        self._command(self.sim.command_positions, msg.name, msg.position, velocity)
+
+    def _on_current_command(self, msg: JointState) -> None:
+        self._command(self.sim.command_currents, msg.name, msg.effort)
+
+    def _on_cmd_vel(self, msg: Twist) -> None:
+        self._command(self.sim.command_base_velocity, msg.linear.x, msg.angular.z)
+
+    # Fixture services -----------------------------------------------------------------------
+    def _respond(self, response, action, success_message):
+        try:
+            with self._lock:
+                result = action()
+        except (SimCommandError, WorldError, OSError, ValueError) as exc:
+            response.success = False
+            response.message = str(exc)
+            self._warn(f"fixture request failed: {exc}")
+            return response, None
+        response.success = True
+        response.message = success_message(result) if callable(success_message) else success_message
+        return response, result
+
+    def _on_apply_force(self, request, response):
+        force = (request.force_n.x, request.force_n.y, request.force_n.z)
+        if request.enable:
+            def action():
+                return self.sim.apply_endpoint_force(request.arm, force,
+                                                     request.frame_id or "base_link",
+                                                     request.duration_s)
+            duration = f"for {request.duration_s:g} s" if request.duration_s > 0 else "until cleared"
+            text = (f"applying ({force[0]:g}, {force[1]:g}, {force[2]:g}) N at the "
+                    f"{request.arm} end-effector {duration}")
+        else:
+            def action():
+                return self.sim.clear_endpoint_force(request.arm)
+            text = f"force on the {request.arm} end-effector cleared"
+        return self._respond(response, action, text)[0]
+
+    def _on_spawn_walls(self, request, response):
+        def action():
+            if request.maze_file:
+                segments = load_maze_segments(request.maze_file)
+            else:
+                lengths = {len(request.x0), len(request.y0), len(request.x1), len(request.y1)}
+                if len(lengths) != 1:
+                    raise SimCommandError("x0, y0, x1, y1 must have equal lengths")
+                segments = [WallSegment(*s) for s in zip(request.x0, request.y0, request.x1,
+                                                         request.y1)]
+            if not segments:
+                raise SimCommandError("no wall segments given")
+            return self.sim.spawn_walls(segments,
+                                        request.thickness_m or self._params["wall_thickness_m"],
+                                        request.height_m or self._params["wall_height_m"])
+        response, names = self._respond(response, action, lambda n: f"spawned {len(n)} walls")
+        response.names = names or []
+        return response
+
+    def _on_spawn_bucket(self, request, response):
+        def action():
+            defaults = {"diameter_m": 0.2032, "height_m": 0.25, "mass_kg": 1.88,
+                        "lateral_friction": 0.8}
+            kwargs = {k: getattr(request, k) or v for k, v in defaults.items()}
+            position = request.position_m
+            if position.x == position.y == position.z == 0.0:
+                return self.sim.spawn_bucket(**kwargs)
+            return self.sim.spawn_bucket(**kwargs, position_m=(position.x, position.y, position.z))
+        response, name = self._respond(response, action, lambda n: f"spawned {n}")
+        response.name = name or ""
+        return response
+
+    def _on_remove_objects(self, request, response):
+        response, removed = self._respond(response, lambda: self.sim.remove_objects(request.names),
+                                          lambda n: f"removed {n} objects")
+        response.removed = removed or 0
+        return response
+
+    def _on_reset(self, request, response):
+        return self._respond(response, self.sim.reset, "simulator reset")[0]
+
+    def shutdown(self) -> None:
+        self._running = False
+        self._thread.join(timeout=2.0)
+        self.sim.close()
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimNode()
+        executor = MultiThreadedExecutor(num_threads=2)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.shutdown()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

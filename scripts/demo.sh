@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# The main demo: the simulated uBot-5 with its arms moving through a posture sequence.
+#   scripts/demo.sh [--duration SECONDS]     (default: until Ctrl-C)
+# Later demos (maze, grasp) come as: scripts/demo.sh maze | grasp
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+duration=0
+scenario=postures
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --duration) duration="$2"; shift 2 ;;
+    postures) scenario=postures; shift ;;
+    maze|grasp) echo "demo '$1' is not implemented yet (see the open issues)" >&2; exit 2 ;;
+    -h|--help) sed -n '2,5p' "$0"; exit 0 ;;
+    *) echo "unknown argument '$1' (see --help)" >&2; exit 2 ;;
+  esac
+done
+set +u
+# shellcheck source=/dev/null
+source "$root/scripts/env.sh"
+set -u
+logs="${UBOT5_LOG_DIR:-$root/results/demo_logs}"
+mkdir -p "$logs"
+
+pids=()
+cleanup() {
+  for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+}
+trap cleanup EXIT INT TERM
+
+echo "[demo] starting the simulator (log: $logs/sim.log)"
+"$root/scripts/sim.sh" > "$logs/sim.log" 2>&1 &
+pids+=($!)
+if ! timeout 30 ros2 topic echo /joint_states --once > /dev/null 2>&1; then
+  echo "[demo] the simulator did not come up; its log:" >&2
+  cat "$logs/sim.log" >&2
+  exit 1
+fi
+echo "[demo] simulator up; starting the posture sequence (log: $logs/posture_player.log)"
+ros2 run ubot5_driver posture_player --ros-args \
+  --params-file "$(python -c 'from ament_index_python.packages import get_package_share_directory as d; print(d("ubot5_driver"))')/config/posture_player.yaml" \
+  > "$logs/posture_player.log" 2>&1 &
+pids+=($!)
+cat <<MSG
+
+[demo] The arms are moving. In another terminal (after 'source scripts/env.sh') try:
+         ros2 topic echo /joint_states --once
+         ros2 topic echo /motor_currents          # effort = measured motor current [A]
+         ros2 topic hz /joint_states
+         ros2 service call /sim/apply_endpoint_force ubot5_interfaces/srv/ApplyEndpointForce \\
+           "{arm: right, force_n: {z: -4.0}, duration_s: 2.0, enable: true}"
+       Ctrl-C stops the demo.
+MSG
+if [ "$duration" != 0 ]; then
+  sleep "$duration"
+else
+  tail -f "$logs/posture_player.log" &
+  pids+=($!)
+  wait "${pids[0]}"
+fi

@@ -1,0 +1,149 @@
+"""Integration tests over DDS: each session on its own ROS_DOMAIN_ID, localhost only.
+
+Nodes are started with the project's scripts, as a user would start them.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(100, 199)))
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+import rclpy  # noqa: E402  (after the domain is chosen)
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+
+
+class Probe:
+    """A test-side node: collects messages and calls services, spun in a background thread."""
+
+    def __init__(self):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = Node(f"test_probe_{os.getpid()}", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._messages: dict[str, list] = {}
+        self._lock = threading.Lock()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        while self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # context shut down while spinning
+                return
+
+    def subscribe(self, msg_type, topic: str, qos=qos_profile_sensor_data, keep: int = 2000):
+        self._messages[topic] = []
+
+        def callback(msg):
+            with self._lock:
+                buf = self._messages[topic]
+                buf.append(msg)
+                if len(buf) > keep:
+                    del buf[: len(buf) - keep]
+
+        self.node.create_subscription(msg_type, topic, callback, qos)
+
+    def messages(self, topic: str) -> list:
+        with self._lock:
+            return list(self._messages[topic])
+
+    def clear(self, topic: str) -> None:
+        with self._lock:
+            self._messages[topic].clear()
+
+    def wait_for(self, topic: str, count: int = 1, timeout_s: float = 20.0) -> list:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            msgs = self.messages(topic)
+            if len(msgs) >= count:
+                return msgs
+            time.sleep(0.02)
+        raise AssertionError(f"fewer than {count} messages on {topic} within {timeout_s} s")
+
+    def call(self, srv_type, name: str, request, timeout_s: float = 10.0):
+        client = self.node.create_client(srv_type, name)
+        try:
+            assert client.wait_for_service(timeout_sec=timeout_s), f"service {name} not available"
+            future = client.call_async(request)
+            deadline = time.monotonic() + timeout_s
+            while not future.done() and time.monotonic() < deadline:
+                time.sleep(0.01)
+            assert future.done(), f"service {name} did not answer within {timeout_s} s"
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def publisher(self, msg_type, topic: str, qos=10):
+        return self.node.create_publisher(msg_type, topic, qos)
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self._thread.join(timeout=2.0)
+
+
+class NodeProcess:
+    """A node started by one of the project's scripts; its output kept for failure messages."""
+
+    def __init__(self, *command: str, log_name: str):
+        self.log_path = Path(os.environ.get("UBOT5_TEST_LOGS", "/tmp")) / f"ubot5_{log_name}_{os.getpid()}.log"
+        self._log = open(self.log_path, "w")
+        self.process = subprocess.Popen([str(c) for c in command], cwd=ROOT, stdout=self._log,
+                                        stderr=subprocess.STDOUT, start_new_session=True)
+
+    def output(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text()
+
+    def alive(self) -> bool:
+        return self.process.poll() is None
+
+    def stop(self):
+        if self.alive():
+            os.killpg(self.process.pid, signal.SIGINT)
+            try:
+                self.process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.process.pid, signal.SIGKILL)
+                self.process.wait()
+        self._log.close()
+
+
+@pytest.fixture(scope="session")
+def probe():
+    p = Probe()
+    yield p
+    p.close()
+
+
+@pytest.fixture(scope="module")
+def sim(probe):
+    """The simulator, started by scripts/sim.sh, publishing joint states."""
+    from sensor_msgs.msg import JointState
+
+    proc = NodeProcess(ROOT / "scripts" / "sim.sh", "-p", "seed:=1", log_name="sim")
+    probe.subscribe(JointState, "/joint_states")
+    probe.subscribe(JointState, "/motor_currents")
+    try:
+        probe.wait_for("/joint_states", count=10, timeout_s=30.0)
+    except AssertionError:
+        proc.stop()
+        raise AssertionError("simulator did not publish /joint_states:\n" + proc.output())
+    yield proc
+    proc.stop()
