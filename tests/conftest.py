@@ -102,7 +102,8 @@ class NodeProcess:
     """A node started by one of the project's scripts; its output kept for failure messages."""
 
     def __init__(self, *command: str, log_name: str):
-        self.log_path = Path(os.environ.get("UBOT5_TEST_LOGS", "/tmp")) / f"ubot5_{log_name}_{os.getpid()}.log"
+        log_dir = Path(os.environ.get("UBOT5_TEST_LOGS", "/tmp"))
+        self.log_path = log_dir / f"ubot5_{log_name}_{os.getpid()}.log"
         self._log = open(self.log_path, "w")
         self.process = subprocess.Popen([str(c) for c in command], cwd=ROOT, stdout=self._log,
                                         stderr=subprocess.STDOUT, start_new_session=True)
@@ -144,6 +145,6 @@ def sim(probe):
         probe.wait_for("/joint_states", count=10, timeout_s=30.0)
     except AssertionError:
         proc.stop()
-        raise AssertionError("simulator did not publish /joint_states:\n" + proc.output())
+        raise AssertionError("simulator did not publish /joint_states:\n" + proc.output()) from None
     yield proc
     proc.stop()

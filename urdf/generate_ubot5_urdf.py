@@ -73,7 +73,8 @@ def _inertial(mass, inertia_diag, xyz=(0, 0, 0), rpy=(0, 0, 0)):
     return (
         f'    <inertial>\n      <origin xyz="{_f(xyz)}" rpy="{_f(rpy)}"/>\n'
         f'      <mass value="{mass:.6g}"/>\n'
-        f'      <inertia ixx="{ixx:.6g}" ixy="0" ixz="0" iyy="{iyy:.6g}" iyz="0" izz="{izz:.6g}"/>\n'
+        f'      <inertia ixx="{ixx:.6g}" ixy="0" ixz="0" iyy="{iyy:.6g}" iyz="0"'
+        f' izz="{izz:.6g}"/>\n'
         f"    </inertial>\n"
     )
 
@@ -185,7 +186,8 @@ def _arm(side, sign):
     fhalf = FOREARM_LENGTH_M / 2
     out += _link(f"{side}_forearm_link",
                  _inertial(FOREARM_MASS_KG,
-                           _cylinder_inertia_z(FOREARM_MASS_KG, ARM_RADIUS_M * 0.8, FOREARM_LENGTH_M),
+                           _cylinder_inertia_z(FOREARM_MASS_KG, ARM_RADIUS_M * 0.8,
+                                               FOREARM_LENGTH_M),
                            xyz=(0, 0, -fhalf)),
                  _both(_cylinder(ARM_RADIUS_M * 0.8, FOREARM_LENGTH_M - 2 * END_EFFECTOR_RADIUS_M),
                        xyz=(0, 0, -fhalf + 0.01), material="grey"))
@@ -195,7 +197,8 @@ def _arm(side, sign):
                  _inertial(END_EFFECTOR_MASS_KG, _sphere_inertia(END_EFFECTOR_MASS_KG,
                                                                  END_EFFECTOR_RADIUS_M)),
                  _both(_sphere(END_EFFECTOR_RADIUS_M), material="rubber"),
-                 extra=(f'    <contact>\n      <lateral_friction value="{RUBBER_LATERAL_FRICTION}"/>\n'
+                 extra=('    <contact>\n'
+                        f'      <lateral_friction value="{RUBBER_LATERAL_FRICTION}"/>\n'
                         '      <rolling_friction value="0.001"/>\n    </contact>\n'))
     return out
 

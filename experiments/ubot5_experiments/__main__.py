@@ -1,4 +1,5 @@
-"""`scripts/experiment NAME [--seed N] [--trials K] [--jobs J] [--json FILE] [--plots DIR] [--quick]`."""
+"""`scripts/experiment NAME [--seed N] [--trials K] [--jobs J] [--json FILE] [--plots DIR]
+[--quick]`: runs one experiment, prints its table and writes its metrics JSON."""
 
 from __future__ import annotations
 
@@ -36,8 +37,10 @@ def main(argv=None) -> int:
                                             for n, m in sorted(experiments.items())),
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("name", choices=sorted(experiments), metavar="NAME")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the simulated robot and trials")
-    parser.add_argument("--trials", type=int, default=None, help="number of trials (experiment default)")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seed of the simulated robot and trials")
+    parser.add_argument("--trials", type=int, default=None,
+                        help="number of trials (experiment default)")
     parser.add_argument("--jobs", type=int, default=1, help="parallel jobs")
     parser.add_argument("--json", type=Path, default=None, help="write the metrics JSON here")
     parser.add_argument("--plots", type=Path, default=None, help="write plots and tables here")

@@ -17,7 +17,7 @@ setup(
     zip_safe=True,
     maintainer="uBot-5 ROS maintainers",
     maintainer_email="maintainers@ubot5-ros.dev",
-    description="uBot-5 motor interface: current-to-torque model, taring, stiction routine, thermal protection, compliance controller.",
+    description="uBot-5 motor interface and arm controllers.",
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={

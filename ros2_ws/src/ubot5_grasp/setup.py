@@ -17,7 +17,7 @@ setup(
     zip_safe=True,
     maintainer="uBot-5 ROS maintainers",
     maintainer_email="maintainers@ubot5-ros.dev",
-    description="Bimanual grasp-by-probing action server for the uBot-5 (not implemented yet: see issue 7).",
+    description="Bimanual grasp-by-probing action server (not implemented yet).",
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={

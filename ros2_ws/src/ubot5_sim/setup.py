@@ -18,7 +18,7 @@ setup(
     zip_safe=True,
     maintainer="uBot-5 ROS maintainers",
     maintainer_email="maintainers@ubot5-ros.dev",
-    description="PyBullet stand-in for the uBot-5 hardware: servo layer, motor-current sensing errors, friction, test fixtures.",
+    description="PyBullet stand-in for the uBot-5 hardware.",
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={

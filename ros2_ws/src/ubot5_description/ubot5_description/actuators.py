@@ -57,7 +57,7 @@ class ActuatorTable:
         except ValueError as exc:
             raise ActuatorTableError(f"unknown joint '{joint_name}'") from exc
 
-    def subset(self, joint_names) -> "ActuatorTable":
+    def subset(self, joint_names) -> ActuatorTable:
         """The table restricted to (and reordered as) `joint_names`."""
         idx = [self.index(name) for name in joint_names]
         fields = {}
@@ -103,7 +103,8 @@ def load_actuator_table(path: Path | str | None = None) -> ActuatorTable:
                 raise ActuatorTableError(f"{path}: joint '{name}' has no '{key}'")
             values.append(float(joints[name][key]))
         arrays[field] = np.array(values)
-    if np.any(arrays["torque_constant_nm_per_a"] <= 0) or np.any(arrays["continuous_current_a"] <= 0):
+    if np.any(arrays["torque_constant_nm_per_a"] <= 0) or np.any(
+            arrays["continuous_current_a"] <= 0):
         raise ActuatorTableError(f"{path}: torque constants and current ratings must be positive")
     efficiency = np.array(
         [float(joints[n].get("gearhead_efficiency", defaults.get("gearhead_efficiency", 0.7)))

@@ -41,8 +41,8 @@ class PosturePlayer(Node):
         self._sequence: PostureSequence | None = None
         self._start_time = None
         self._last_name = None
-        self._pub = self.create_publisher(JointState, "joint_position_commands",
-                                          QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        command_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self._pub = self.create_publisher(JointState, "joint_position_commands", command_qos)
         self.create_subscription(JointState, "joint_states", self._on_joint_states,
                                  qos_profile_sensor_data)
         self.create_timer(1.0 / rate_hz, self._on_timer)
@@ -66,8 +66,9 @@ class PosturePlayer(Node):
             self.get_logger().error(f"cannot play the sequence: {exc}")
             raise SystemExit(1) from exc
         self._start_time = self.get_clock().now()
+        looping = ", looping" if self._loop else ""
         self.get_logger().info(f"playing {len(self._entries)} postures "
-                               f"({self._sequence.duration_s:.1f} s{', looping' if self._loop else ''})")
+                               f"({self._sequence.duration_s:.1f} s{looping})")
 
     def _on_timer(self) -> None:
         if self._sequence is None:

@@ -78,7 +78,8 @@ def postures_from_config(joint_names, entries: list[dict]) -> list[Posture]:
         positions = dict(entry.get("positions_rad", {}))
         unknown = set(positions) - set(names)
         if unknown:
-            raise PostureSequenceError(f"posture '{entry.get('name')}': unknown joints {sorted(unknown)}")
+            raise PostureSequenceError(
+                f"posture '{entry.get('name')}': unknown joints {sorted(unknown)}")
         current = current.copy()
         for joint, value in positions.items():
             current[names.index(joint)] = float(value)

@@ -5,6 +5,7 @@ Only this module talks to PyBullet. Arrays are in the order of `actuated_joint_n
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,12 +55,14 @@ class PyBulletWorld:
         p.resetSimulation()
         p.setGravity(0.0, 0.0, -9.81)
         p.setPhysicsEngineParameter(fixedTimeStep=self.time_step_s, numSubSteps=0,
-                                    numSolverIterations=50, deterministicOverlappingPairs=1)
+                                    numSolverIterations=20, solverResidualThreshold=0.0,
+                                    deterministicOverlappingPairs=1)
         p.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.floor_id = p.loadURDF("plane.urdf")
         wheel_radius = self._wheel_radius_from_urdf()
         self.base_height_m = wheel_radius + STAND_CLEARANCE_M
-        self.robot_id = p.loadURDF(str(self._urdf_path), basePosition=(0.0, 0.0, self.base_height_m),
+        self.robot_id = p.loadURDF(str(self._urdf_path),
+                                   basePosition=(0.0, 0.0, self.base_height_m),
                                    useFixedBase=True,
                                    flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
         self._index_joints()
@@ -106,6 +109,7 @@ class PyBulletWorld:
         self.lower_limits_rad = np.array(lower)
         self.upper_limits_rad = np.array(upper)
         self.max_velocity_rad_s = np.array(max_velocity)
+        self._zero_velocities = [0.0] * self.num_joints
 
     def reset(self) -> None:
         """Rebuild the world: robot at the zero posture, objects removed."""
@@ -118,21 +122,16 @@ class PyBulletWorld:
     def read_joints(self) -> tuple[np.ndarray, np.ndarray]:
         """Joint positions [rad] and velocities [rad/s]."""
         states = self._p.getJointStates(self.robot_id, self.joint_indices)
-        q = np.fromiter((s[0] for s in states), float, self.num_joints)
-        qd = np.fromiter((s[1] for s in states), float, self.num_joints)
-        return q, qd
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
     def apply_joint_torques(self, torques_nm: np.ndarray, friction_limits_nm: np.ndarray) -> None:
         """Motor torques for the next step, and the static/kinetic friction each joint can give."""
         p = self._p
         p.setJointMotorControlArray(self.robot_id, self.joint_indices, pybullet.VELOCITY_CONTROL,
-                                    targetVelocities=self._zeros, forces=friction_limits_nm.tolist())
+                                    targetVelocities=self._zero_velocities,
+                                    forces=friction_limits_nm.tolist())
         p.setJointMotorControlArray(self.robot_id, self.joint_indices, pybullet.TORQUE_CONTROL,
                                     forces=torques_nm.tolist())
-
-    @property
-    def _zeros(self) -> list[float]:
-        return [0.0] * self.num_joints
 
     def apply_link_force(self, link_name: str, force_world_n: np.ndarray) -> None:
         """An external force at a link's frame origin for the next step, world frame [N]."""
@@ -223,7 +222,10 @@ class PyBulletWorld:
         return np.array(position), np.array(orientation)
 
     def contacts_with_robot(self) -> list[tuple[str, np.ndarray, np.ndarray, float]]:
-        """(robot link name, position on robot [m], normal into the robot, force [N]) per contact."""
+        """Contacts of other bodies with the robot.
+
+        Each: (robot link name, position on the robot [m], normal into the robot, force [N]).
+        """
         names = {index: name for name, index in self.link_index.items()}
         names[-1] = "base_link"
         out = []
@@ -246,11 +248,6 @@ class _ClientBound:
         self._client = client
 
     def __getattr__(self, name):
-        function = getattr(pybullet, name)
-
-        def bound(*args, **kwargs):
-            return function(*args, physicsClientId=self._client, **kwargs)
-
-        bound.__name__ = name
+        bound = functools.partial(getattr(pybullet, name), physicsClientId=self._client)
         setattr(self, name, bound)
         return bound

@@ -14,6 +14,7 @@ Topics (names relative, so namespaces and remapping work):
 from __future__ import annotations
 
 import threading
+from array import array
 
 import numpy as np
 import rclpy
@@ -21,7 +22,8 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
@@ -60,6 +62,12 @@ class SimNode(Node):
         self._running = True
         self._names = list(self.sim.joint_names)
 
+        self._joint_state_msg = self._joint_msg(Time())
+        self._current_msg = self._joint_msg(Time())
+        self._clock_msg = Clock()
+        self._odom_msg_buffer = Odometry()
+        self._odom_msg_buffer.header.frame_id = p["odom_frame_id"]
+        self._odom_msg_buffer.child_frame_id = p["base_frame_id"]
         self._joint_pub = self.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
         self._current_pub = self.create_publisher(JointState, "motor_currents",
                                                   qos_profile_sensor_data)
@@ -136,12 +144,17 @@ class SimNode(Node):
         pacer = RealTimePacer(self._params["real_time_factor"])
         report = RealTimeFactorReport(self._params["rtf_report_period_s"])
         publishes = 0
-        while self._running and rclpy.ok():
+        while self._running and self.context.ok():
             with self._lock:
                 self.sim.step(self._steps_per_publish)
-                self._publish_sensors()
-                if publishes % self._publishes_per_truth == 0:
-                    self._publish_truth()
+                try:
+                    self._publish_sensors()
+                    if publishes % self._publishes_per_truth == 0:
+                        self._publish_truth()
+                except RCLError:
+                    if not self.context.ok():
+                        return  # shutting down (Ctrl-C) while publishing
+                    raise
                 timeouts, self.sim.timeouts = self.sim.timeouts, []
                 now_s = self.sim.time_s
             for text in timeouts:
@@ -152,33 +165,36 @@ class SimNode(Node):
             if text:
                 self.get_logger().info(text)
 
-    def _joint_msg(self, stamp: Time, position=None, velocity=None, effort=None) -> JointState:
-        msg = JointState()
+    def _joint_msg(self, stamp: Time, position=None, velocity=None, effort=None,
+                   msg: JointState | None = None) -> JointState:
+        """Fills `msg` (reused at high rates: names are set once) or a new JointState."""
+        if msg is None:
+            msg = JointState(name=self._names)
+            msg.header.frame_id = self._params["base_frame_id"]
         msg.header.stamp = stamp
-        msg.header.frame_id = self._params["base_frame_id"]
-        msg.name = self._names
+        # array.array is the message setters' fast path (no per-element type checks).
         if position is not None:
-            msg.position = position.tolist()
+            msg.position = array("d", position.tobytes())
         if velocity is not None:
-            msg.velocity = velocity.tolist()
+            msg.velocity = array("d", velocity.tobytes())
         if effort is not None:
-            msg.effort = effort.tolist()
+            msg.effort = array("d", effort.tobytes())
         return msg
 
     def _publish_sensors(self) -> None:
         stamp = _stamp(self.sim.time_s)
         q, qd = self.sim.joint_state()
-        self._joint_pub.publish(self._joint_msg(stamp, q, qd))
-        self._current_pub.publish(self._joint_msg(stamp, effort=self.sim.measured_currents_a()))
+        self._joint_pub.publish(self._joint_msg(stamp, q, qd, msg=self._joint_state_msg))
+        self._current_pub.publish(self._joint_msg(stamp, effort=self.sim.measured_currents_a(),
+                                                  msg=self._current_msg))
         self._odom_pub.publish(self._odom_msg(stamp))
-        self._clock_pub.publish(Clock(clock=stamp))
+        self._clock_msg.clock = stamp
+        self._clock_pub.publish(self._clock_msg)
 
     def _odom_msg(self, stamp: Time) -> Odometry:
         odom = self.sim.odometry
-        msg = Odometry()
+        msg = self._odom_msg_buffer
         msg.header.stamp = stamp
-        msg.header.frame_id = self._params["odom_frame_id"]
-        msg.child_frame_id = self._params["base_frame_id"]
         msg.pose.pose.position.x = odom.pose.x_m
         msg.pose.pose.position.y = odom.pose.y_m
         msg.pose.pose.orientation.z = float(np.sin(odom.pose.yaw_rad / 2))
@@ -256,7 +272,8 @@ class SimNode(Node):
                 return self.sim.apply_endpoint_force(request.arm, force,
                                                      request.frame_id or "base_link",
                                                      request.duration_s)
-            duration = f"for {request.duration_s:g} s" if request.duration_s > 0 else "until cleared"
+            duration = (f"for {request.duration_s:g} s" if request.duration_s > 0
+                        else "until cleared")
             text = (f"applying ({force[0]:g}, {force[1]:g}, {force[2]:g}) N at the "
                     f"{request.arm} end-effector {duration}")
         else:
@@ -317,7 +334,9 @@ def main(args=None) -> None:
     node = None
     try:
         node = SimNode()
-        executor = MultiThreadedExecutor(num_threads=2)
+        # One executor thread: a multi-threaded one costs the physics thread ~20 % in GIL
+        # contention, and the callbacks only queue commands under the lock.
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -118,8 +118,8 @@ class Ubot5Simulator:
         """Advance `count` physics steps of `dt_s` [s] each."""
         truth = self.truth
         torque_per_amp = self.table.torque_per_amp_nm
+        self._check_timeouts()
         for _ in range(count):
-            self._check_timeouts()
             current = self.servo.current_command(self._q, self._qd)
             tau_applied, friction_limit = transmission_torques(
                 torque_per_amp * current, self._qd, truth.efficiency_true, truth.stiction_nm,
@@ -127,15 +127,17 @@ class Ubot5Simulator:
             self.world.apply_joint_torques(tau_applied, friction_limit)
             self._apply_endpoint_forces()
             self.world.step()
-            self.sensing.update_thermal(current, self.dt_s)
             self.true_current_a = current
             self.time_s += self.dt_s
             self.steps += 1
             self._q, self._qd = self.world.read_joints()
+        # Heating has time constants of seconds: once per call is exact enough.
+        self.sensing.update_thermal(self.true_current_a, count * self.dt_s)
         self.odometry.update(self._q[self._wheel_idx[0]], self._q[self._wheel_idx[1]],
                              count * self.dt_s)
 
     def _check_timeouts(self) -> None:
+        """Once per `step()` call: stale current commands and cmd_vel fall back to holding."""
         current_mode = self.servo.mode == ServoMode.CURRENT
         if current_mode.any():
             stale = current_mode & (self.time_s - self._last_current_command_s
@@ -207,18 +209,17 @@ class Ubot5Simulator:
                 for i, q, lo, hi in zip(idx, q_ref, lower, upper) if not lo <= q <= hi]
 
     def command_currents(self, names, currents_a) -> list[str]:
-        """Current (torque) mode; references beyond the H-bridge limit are clipped.
+        """Current (torque) mode; references beyond the servo's current limit are clipped.
 
         The joints return to position hold unless commands keep arriving
         (`current_command_timeout_s`).
         """
         idx, i_ref = self._checked(names, currents_a, "current command")
-        limit = self.table.hbridge_continuous_current_a
-        clipped = np.clip(i_ref, -limit, limit)
-        self.servo.set_current(idx, clipped)
+        limit = self.servo.current_limit_a[idx]
+        self.servo.set_current(idx, np.clip(i_ref, -limit, limit))
         self._last_current_command_s[idx] = self.time_s
-        return [f"{self.joint_names[i]}: {c:.3f} A beyond the H-bridge's {limit:.1f} A, clipped"
-                for i, c in zip(idx, i_ref) if abs(c) > limit]
+        return [f"{self.joint_names[i]}: {c:.3f} A beyond the servo limit {lim:.1f} A, clipped"
+                for i, c, lim in zip(idx, i_ref, limit) if abs(c) > lim]
 
     def command_base_velocity(self, linear_m_s: float, angular_rad_s: float) -> list[str]:
         """Body twist for the wheels' velocity servos, held for `cmd_vel_timeout_s`."""
@@ -230,7 +231,8 @@ class Ubot5Simulator:
         self.servo.set_velocity(self._wheel_idx, np.array([left, right]) / scale)
         self._cmd_vel_until_s = self.time_s + self.config.cmd_vel_timeout_s
         if scale > 1.0:
-            return [f"cmd_vel needs wheel speeds beyond {limit:.1f} rad/s: scaled by {1 / scale:.2f}"]
+            return [f"cmd_vel needs wheel speeds beyond {limit:.1f} rad/s: "
+                    f"scaled by {1 / scale:.2f}"]
         return []
 
     # Fixtures (evaluation only) -------------------------------------------------------------
@@ -258,9 +260,12 @@ class Ubot5Simulator:
 
     def applied_endpoint_forces_world_n(self) -> dict[str, np.ndarray]:
         """Truth: the fixture force on each arm now (zero when none) [N], world frame."""
-        return {arm: (self._endpoint_forces[arm].force_world_n
-                      if arm in self._endpoint_forces and self.time_s < self._endpoint_forces[arm].until_s
-                      else np.zeros(3)) for arm in END_EFFECTOR_LINKS}
+        forces = {}
+        for arm in END_EFFECTOR_LINKS:
+            applied = self._endpoint_forces.get(arm)
+            active = applied is not None and self.time_s < applied.until_s
+            forces[arm] = applied.force_world_n.copy() if active else np.zeros(3)
+        return forces
 
     def spawn_walls(self, segments: list[WallSegment], thickness_m: float = 0.05,
                     height_m: float = 0.8) -> list[str]:
