@@ -14,8 +14,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 from ubot5_description.actuators import ActuatorTable
+from ubot5_description.joint_kinds import joint_kind
 
-PACKAGE_NAME = "ubot5_sim"
+from ubot5_sim.config_files import config_file_path
+
 CONFIG_FILE = "hardware_truth.yaml"
 
 
@@ -23,23 +25,11 @@ class HardwareTruthError(ValueError):
     """The hardware-truth configuration is missing a value or holds an invalid one."""
 
 
-def _default_config_path() -> Path:
-    """The yaml in the source tree, else in the installed share directory."""
-    source = Path(__file__).resolve().parents[1] / "config" / CONFIG_FILE
-    if source.is_file():
-        return source
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        return Path(get_package_share_directory(PACKAGE_NAME)) / "config" / CONFIG_FILE
-    except (ImportError, LookupError, OSError, ValueError) as exc:
-        raise HardwareTruthError(
-            f"cannot find {CONFIG_FILE}: not at {source} and no installed {PACKAGE_NAME}") from exc
 
 
 def load_truth_config(path: Path | str | None = None) -> dict:
     """Read the hardware-truth ranges (default: `config/hardware_truth.yaml` of ubot5_sim)."""
-    path = Path(path) if path is not None else _default_config_path()
+    path = Path(path) if path is not None else _config_path()
     try:
         config = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as exc:
@@ -118,13 +108,6 @@ def _range(config: dict, *keys: str) -> tuple[float, float]:
     return low, high
 
 
-def _kind_of(joint_name: str, kinds) -> str:
-    """The joint kind named by a token of the joint name (left_arm_tilt_joint -> tilt)."""
-    matches = [kind for kind in kinds if kind in joint_name.split("_")]
-    if len(matches) != 1:
-        raise HardwareTruthError(
-            f"joint '{joint_name}' matches {len(matches)} of the kinds {sorted(kinds)}")
-    return matches[0]
 
 
 def _draw(rng: np.random.Generator, ranges: list[tuple[float, float]]) -> np.ndarray:
@@ -191,3 +174,17 @@ def draw_hardware_truth(seed: int, table: ActuatorTable, config: dict | None = N
         coulomb_nm=coulomb_fraction * stiction_nm,
         viscous_nm_s_per_rad=viscous,
     )
+
+
+def _config_path() -> Path:
+    try:
+        return config_file_path(CONFIG_FILE)
+    except FileNotFoundError as exc:
+        raise HardwareTruthError(str(exc)) from exc
+
+
+def _kind_of(joint_name: str, kinds) -> str:
+    try:
+        return joint_kind(joint_name, kinds)
+    except ValueError as exc:
+        raise HardwareTruthError(str(exc)) from exc

@@ -15,8 +15,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 from ubot5_description.actuators import ActuatorTable
+from ubot5_description.joint_kinds import joint_kind
 
-PACKAGE_NAME = "ubot5_sim"
+from ubot5_sim.config_files import config_file_path
+
 GAINS_FILE = "servo_gains.yaml"
 GAIN_KEYS = ("position_kp_a_per_rad", "position_kd_a_s_per_rad", "velocity_kp_a_s_per_rad",
              "velocity_ki_a_per_rad", "current_limit_a")
@@ -36,23 +38,11 @@ class ServoGainsError(ValueError):
     """The servo gains are missing a value or hold an invalid one."""
 
 
-def _default_gains_path() -> Path:
-    """The yaml in the source tree, else in the installed share directory."""
-    source = Path(__file__).resolve().parents[1] / "config" / GAINS_FILE
-    if source.is_file():
-        return source
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        return Path(get_package_share_directory(PACKAGE_NAME)) / "config" / GAINS_FILE
-    except (ImportError, LookupError, OSError, ValueError) as exc:
-        raise ServoGainsError(
-            f"cannot find {GAINS_FILE}: not at {source} and no installed {PACKAGE_NAME}") from exc
 
 
 def load_servo_gains(path: Path | str | None = None) -> dict:
     """Read the servo gains (default: `config/servo_gains.yaml` of ubot5_sim)."""
-    path = Path(path) if path is not None else _default_gains_path()
+    path = Path(path) if path is not None else _config_path()
     try:
         gains = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as exc:
@@ -62,13 +52,6 @@ def load_servo_gains(path: Path | str | None = None) -> dict:
     return gains
 
 
-def _kind_of(joint_name: str, kinds) -> str:
-    """The joint kind named by a token of the joint name (left_arm_tilt_joint -> tilt)."""
-    matches = [kind for kind in kinds if kind in joint_name.split("_")]
-    if len(matches) != 1:
-        raise ServoGainsError(
-            f"joint '{joint_name}' matches {len(matches)} of the kinds {sorted(kinds)}")
-    return matches[0]
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:
@@ -258,3 +241,17 @@ class MotorServo:
         np.minimum(command, self.current_limit_a, out=command)
         np.maximum(command, self._negative_limit_a, out=command)
         return command.copy()
+
+
+def _config_path() -> Path:
+    try:
+        return config_file_path(GAINS_FILE)
+    except FileNotFoundError as exc:
+        raise ServoGainsError(str(exc)) from exc
+
+
+def _kind_of(joint_name: str, kinds) -> str:
+    try:
+        return joint_kind(joint_name, kinds)
+    except ValueError as exc:
+        raise ServoGainsError(str(exc)) from exc
