@@ -52,10 +52,10 @@ cat <<MSG
            "{arm: right, force_n: {z: -4.0}, duration_s: 2.0, enable: true}"
        Ctrl-C stops the demo.
 MSG
+tail -n +1 -f "$logs/posture_player.log" &
+pids+=($!)
 if [ "$duration" != 0 ]; then
   sleep "$duration"
 else
-  tail -f "$logs/posture_player.log" &
-  pids+=($!)
   wait "${pids[0]}"
 fi

@@ -6,14 +6,18 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(builtin_interfaces REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(std_msgs REQUIRED)
+find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/ContactEvent.msg"
+  "msg/TareState.msg"
+  "action/ReduceStiction.action"
   "srv/ApplyEndpointForce.srv"
   "srv/GetSensingPosture.srv"
   "srv/RemoveObjects.srv"
   "srv/SpawnBucket.srv"
   "srv/SpawnWalls.srv"
-  DEPENDENCIES builtin_interfaces geometry_msgs std_msgs
+  DEPENDENCIES action_msgs builtin_interfaces geometry_msgs std_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

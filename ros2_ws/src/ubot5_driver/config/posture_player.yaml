@@ -6,5 +6,4 @@ posture_player:
     loop: true
     start_timeout_s: 10.0
     sequence_file: ""   # empty: the sequence below
-    joints: [left_arm_tilt_joint, left_arm_pan_joint, left_arm_twist_joint, left_arm_elbow_joint,
-             right_arm_tilt_joint, right_arm_pan_joint, right_arm_twist_joint, right_arm_elbow_joint]
+    joints: [""]        # empty: every *_arm_* joint in joint_states

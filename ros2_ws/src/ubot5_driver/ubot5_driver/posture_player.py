@@ -31,7 +31,8 @@ class PosturePlayer(Node):
 
         rate_hz = declare("rate_hz", 100.0, "command rate [Hz]")
         self._loop = declare("loop", True, "repeat the sequence")
-        self._joints = list(declare("joints", [""], "joints the sequence drives"))
+        self._joints = [j for j in declare(
+            "joints", [""], "joints the sequence drives; empty = every *_arm_* joint") if j]
         sequence_file = declare("sequence_file", "", "YAML posture file; empty = the demo's")
         if rate_hz <= 0:
             raise ValueError("rate_hz must be positive")
@@ -51,6 +52,8 @@ class PosturePlayer(Node):
     def _on_joint_states(self, msg: JointState) -> None:
         if self._sequence is not None:
             return
+        if not self._joints:
+            self._joints = [name for name in msg.name if "_arm_" in name]
         try:
             index = [list(msg.name).index(j) for j in self._joints]
         except ValueError:
