@@ -17,7 +17,7 @@ setup(
     zip_safe=True,
     maintainer="uBot-5 ROS maintainers",
     maintainer_email="maintainers@ubot5-ros.dev",
-    description="Pinocchio-based endpoint force estimator and kinematic-conditioning tools for the uBot-5 arms.",
+    description="Endpoint force estimator and kinematic-conditioning tools for the uBot-5 arms.",
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={
