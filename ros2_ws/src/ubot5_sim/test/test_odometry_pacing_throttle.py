@@ -90,3 +90,12 @@ def test_real_time_factor_report():
     assert report.update(2.0) is None
     clock.now = 1.0
     assert report.update(4.0).startswith("real-time factor 4.00")
+
+
+def test_stamps_carry_into_the_seconds():
+    from ubot5_sim.sim_node import stamp_from_seconds
+
+    for t in (0.0, 0.9999999999, 1.0, 2.4995, 12345.0000000004):
+        stamp = stamp_from_seconds(t)
+        assert 0 <= stamp.nanosec < 1_000_000_000
+        assert abs(stamp.sec + stamp.nanosec * 1e-9 - t) < 1e-9

@@ -41,9 +41,10 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
-def _stamp(time_s: float) -> Time:
-    sec = int(time_s)
-    return Time(sec=sec, nanosec=int(round((time_s - sec) * 1e9)) % 1_000_000_000)
+def stamp_from_seconds(time_s: float) -> Time:
+    """Message stamp for a simulated time [s], rounded to the nanosecond."""
+    ns = round(time_s * 1e9)
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 class SimNode(Node):
@@ -182,7 +183,7 @@ class SimNode(Node):
         return msg
 
     def _publish_sensors(self) -> None:
-        stamp = _stamp(self.sim.time_s)
+        stamp = stamp_from_seconds(self.sim.time_s)
         q, qd = self.sim.joint_state()
         self._joint_pub.publish(self._joint_msg(stamp, q, qd, msg=self._joint_state_msg))
         self._current_pub.publish(self._joint_msg(stamp, effort=self.sim.measured_currents_a(),
@@ -204,7 +205,7 @@ class SimNode(Node):
         return msg
 
     def _publish_truth(self) -> None:
-        stamp = _stamp(self.sim.time_s)
+        stamp = stamp_from_seconds(self.sim.time_s)
         self._truth_current_pub.publish(self._joint_msg(stamp, effort=self.sim.true_current_a))
         world_from_base = self.sim.world.rotation_world_from_base()
         for arm, force_world in self.sim.applied_endpoint_forces_world_n().items():
