@@ -18,4 +18,4 @@ ruff check .
 
 echo "[test] pytest (unit + integration over DDS, ROS_DOMAIN_ID=$ROS_DOMAIN_ID)"
 mapfile -t unit_dirs < <(ls -d ros2_ws/src/*/test tools/*/test urdf/test 2>/dev/null)
-python -m pytest --import-mode=importlib -p no:cacheprovider -q "${unit_dirs[@]}" tests "$@"
+python -m pytest -q "${unit_dirs[@]}" tests "$@"

@@ -47,6 +47,10 @@ class Probe:
                 return
 
     def subscribe(self, msg_type, topic: str, qos=qos_profile_sensor_data, keep: int = 2000):
+        """Collect `topic` from now on; subscribing again only clears what was collected."""
+        if topic in self._messages:
+            self.clear(topic)
+            return
         self._messages[topic] = []
 
         def callback(msg):

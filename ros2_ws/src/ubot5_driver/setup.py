@@ -23,6 +23,7 @@ setup(
     entry_points={
         "console_scripts": [
             "posture_player = ubot5_driver.posture_player:main",
+            "motor_interface_node = ubot5_driver.motor_interface_node:main",
         ],
     },
 )

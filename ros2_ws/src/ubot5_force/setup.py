@@ -23,6 +23,7 @@ setup(
     entry_points={
         "console_scripts": [
             "conditioning_node = ubot5_force.conditioning_node:main",
+            "force_estimator_node = ubot5_force.force_estimator_node:main",
         ],
     },
 )

@@ -1,0 +1,97 @@
+"""Contact events from the endpoint force (ROS-free).
+
+An arm is "in contact" once the force magnitude reaches `on_threshold_n`, and leaves contact
+when it falls below `off_threshold_n` (< on: hysteresis, so noise around one threshold does
+not chatter). An event is emitted on each entry into contact, at most one per
+`min_interval_s` per arm (an entry sooner than that after the previous event is recorded as
+contact but not reported).
+
+Geometry. The sensed force `f` is the force the object applies to the end-effector (see
+force_estimator), so it pushes the end-effector away from the object: the contact normal
+points from the object into the end-effector, n = f / |f|, and the contact point on the
+sphere's surface is p = c - r n, with c the end-effector (sphere) centre and r its radius
+(0.04 m). All vectors in the frame of `f` and `c` (base_link).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+END_EFFECTOR_RADIUS_M = 0.04
+
+
+class ContactDetectorError(ValueError):
+    """Bad detector settings or input."""
+
+
+@dataclass(frozen=True)
+class ContactEvent:
+    """A contact sensed at one end-effector (mirrors ubot5_interfaces/ContactEvent)."""
+
+    arm: str
+    stamp_s: float
+    contact_point_m: np.ndarray  # (3,) on the end-effector surface
+    contact_normal: np.ndarray  # (3,) unit, from the object into the end-effector
+    force_n: np.ndarray  # (3,)
+    force_magnitude_n: float
+    source: str = "force"
+
+
+class ContactDetector:
+    """Threshold-with-hysteresis contact detection, one state per arm."""
+
+    def __init__(self, on_threshold_n: float = 3.0, off_threshold_n: float = 1.5,
+                 min_interval_s: float = 0.5, radius_m: float = END_EFFECTOR_RADIUS_M,
+                 arms=("left", "right")):
+        values = (on_threshold_n, off_threshold_n, min_interval_s, radius_m)
+        if not all(math.isfinite(v) for v in values):
+            raise ContactDetectorError("contact detector settings must be finite")
+        if on_threshold_n <= 0 or off_threshold_n < 0 or off_threshold_n > on_threshold_n:
+            raise ContactDetectorError(
+                "need on_threshold_n > 0 and 0 <= off_threshold_n <= on_threshold_n")
+        if min_interval_s < 0 or radius_m < 0:
+            raise ContactDetectorError("min_interval_s and radius_m must be >= 0")
+        self.on_threshold_n = float(on_threshold_n)
+        self.off_threshold_n = float(off_threshold_n)
+        self.min_interval_s = float(min_interval_s)
+        self.radius_m = float(radius_m)
+        self._in_contact = {arm: False for arm in arms}
+        self._last_event_s = {arm: -math.inf for arm in arms}
+
+    def in_contact(self, arm: str) -> bool:
+        return self._in_contact[arm]
+
+    def reset(self, arm: str | None = None) -> None:
+        for a in ([arm] if arm else list(self._in_contact)):
+            self._in_contact[a] = False
+            self._last_event_s[a] = -math.inf
+
+    def update(self, arm: str, stamp_s: float, force_n, end_effector_centre_m
+               ) -> ContactEvent | None:
+        """Feed one force sample [N] and the end-effector centre [m]; an event or None."""
+        if arm not in self._in_contact:
+            raise ContactDetectorError(f"unknown arm '{arm}'")
+        f = np.asarray(force_n, dtype=float)
+        c = np.asarray(end_effector_centre_m, dtype=float)
+        if f.shape != (3,) or c.shape != (3,):
+            raise ContactDetectorError("force and centre must be 3-vectors")
+        if not (np.isfinite(f).all() and np.isfinite(c).all() and math.isfinite(stamp_s)):
+            raise ContactDetectorError("non-finite force, centre or stamp")
+        mag = math.sqrt(float(f @ f))
+        if self._in_contact[arm]:
+            if mag < self.off_threshold_n:
+                self._in_contact[arm] = False
+            return None
+        if mag < self.on_threshold_n:
+            return None
+        self._in_contact[arm] = True
+        if stamp_s - self._last_event_s[arm] < self.min_interval_s:
+            return None
+        self._last_event_s[arm] = stamp_s
+        normal = f / mag
+        return ContactEvent(arm=arm, stamp_s=float(stamp_s),
+                            contact_point_m=c - self.radius_m * normal, contact_normal=normal,
+                            force_n=f.copy(), force_magnitude_n=mag)

@@ -1,0 +1,417 @@
+"""ROS 2 node around `ForceEstimator`: endpoint wrenches and contact events from motor currents.
+
+Topics (relative names, so namespaces and remapping work):
+  in   joint_states            sensor_msgs/JointState (sensor QoS): encoder positions/velocities
+  in   motor_currents          sensor_msgs/JointState (sensor QoS): effort = measured current [A]
+       (paired with joint_states by identical header stamps)
+  in   left_arm/tare_state, right_arm/tare_state  ubot5_interfaces/TareState (transient local)
+  out  left_arm/wrench, right_arm/wrench           geometry_msgs/WrenchStamped (sensor QoS):
+       force on the end-effector [N] in `base_frame_id`, stamp = the input stamp, torque = 0
+  out  left_arm/wrench_filtered, right_arm/wrench_filtered  low-pass filtered, same frame
+  out  contact_events          ubot5_interfaces/ContactEvent (reliable)
+
+Until an arm's tare_state arrives, the node tares the arm on its first good sample (and logs
+it). Each pair is processed in the subscription callback that completes it (one thread,
+SingleThreadedExecutor). Malformed, non-finite, mismatched or stale inputs produce no wrench:
+a throttled warning, and processing resumes with the next good pair.
+
+Input age (`age_reference`): "inputs" (default; works at any real-time factor): a pair is
+stale when its first half waited longer than `max_input_age_s` (wall time) for the second, or
+its stamp is older than the newest input stamp by more than `max_input_age_s`. "clock": stale
+when the node clock minus the stamp exceeds it (run with use_sim_time:=true against the
+simulator's /clock).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from ubot5_interfaces.msg import ContactEvent, TareState
+
+from ubot5_force.arm_model import ARMS
+from ubot5_force.contact_detector import ContactDetector, ContactDetectorError
+from ubot5_force.force_estimator import (
+    METHODS,
+    EstimatorConfig,
+    ForceEstimator,
+    ForceEstimatorError,
+    load_joint_gains,
+)
+
+TARE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+EVENT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+AGE_REFERENCES = ("inputs", "clock")
+_PENDING_MAX = 16
+_WARN_PERIOD_S = 2.0
+
+
+class ParameterValueError(ValueError):
+    """A parameter out of its documented domain."""
+
+
+def _malformed(msg: JointState, field: str) -> str:
+    """Why a joint message cannot be used (empty when it can): lengths and finite values."""
+    values = getattr(msg, field)
+    if len(values) != len(msg.name):
+        return f"{len(msg.name)} names but {len(values)} {field} values"
+    if not np.all(np.isfinite(np.asarray(values, dtype=float))):
+        return f"NaN or Inf in {field}"
+    return ""
+
+
+def _stamp_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+class ForceEstimatorNode(Node):
+    def __init__(self):
+        super().__init__("force_estimator_node")
+        p = self._declare_parameters()
+        self._p = p
+        gains = None
+        if p["method"] == "project":
+            gains = self._load_gains(p["gains_file"])
+        try:
+            self.estimator = ForceEstimator(EstimatorConfig(
+                method=p["method"], damping_m=p["damping_m"],
+                singular_threshold_m=p["singular_threshold_m"], dead_band_n=p["dead_band_n"],
+                filter_cutoff_hz=p["filter_cutoff_hz"],
+                use_momentum_observer=p["use_momentum_observer"],
+                observer_gain_per_s=p["observer_gain_per_s"], auto_tare=True,
+                max_input_age_s=p["max_input_age_s"]), joint_gains=gains)
+            self.detector = ContactDetector(p["contact_on_threshold_n"],
+                                            p["contact_off_threshold_n"],
+                                            p["contact_min_interval_s"],
+                                            p["end_effector_radius_m"])
+        except (ForceEstimatorError, ContactDetectorError) as exc:
+            raise ParameterValueError(str(exc)) from exc
+        self._max_age_ns = int(p["max_input_age_s"] * 1e9)
+        self._use_clock = p["age_reference"] == "clock"
+        self._need_velocity = p["use_momentum_observer"] and p["method"] == "project"
+        self._pending = {"joint_states": {}, "motor_currents": {}}
+        self._newest_ns = -1
+        self._last_warn: dict[str, float] = {}
+        self._failing = False
+        self._tare_source = ["none", "none"]
+        self.samples = 0
+        self.rejected = 0
+        self.unpaired = 0
+        self._proc_times: list[float] = []
+        self._stats_period = p["stats_period_s"]
+        self._stats_last = time.monotonic()
+
+        frame = p["base_frame_id"]
+        self._wrench = []
+        self._wrench_f = []
+        self._pubs = []
+        for arm in ARMS:
+            raw, filt = WrenchStamped(), WrenchStamped()
+            raw.header.frame_id = filt.header.frame_id = frame
+            self._wrench.append(raw)
+            self._wrench_f.append(filt)
+            self._pubs.append((
+                self.create_publisher(WrenchStamped, f"{arm}_arm/wrench", qos_profile_sensor_data),
+                self.create_publisher(WrenchStamped, f"{arm}_arm/wrench_filtered",
+                                      qos_profile_sensor_data)))
+        self._event_pub = self.create_publisher(ContactEvent, "contact_events", EVENT_QOS)
+        self.create_subscription(JointState, "joint_states", self._on_joint_states,
+                                 qos_profile_sensor_data)
+        self.create_subscription(JointState, "motor_currents", self._on_motor_currents,
+                                 qos_profile_sensor_data)
+        for arm in ARMS:
+            self.create_subscription(TareState, f"{arm}_arm/tare_state",
+                                     lambda msg, arm=arm: self._on_tare_state(arm, msg), TARE_QOS)
+        observer = " + momentum observer" if self._need_velocity else ""
+        self.get_logger().info(
+            f"force estimator up: method {p['method']}{observer}, damping {p['damping_m']:g} m, "
+            f"dead-band {p['dead_band_n']:g} N, filter {p['filter_cutoff_hz']:g} Hz, "
+            f"max input age {1000 * p['max_input_age_s']:g} ms ({p['age_reference']}); "
+            f"wrenches in {frame}")
+
+    # -- parameters ------------------------------------------------------------------------
+    def _declare_parameters(self) -> dict:
+        def declare(name, default, description, low=None, high=None):
+            descriptor = ParameterDescriptor(description=description, read_only=True)
+            if low is not None:
+                descriptor.floating_point_range = [FloatingPointRange(from_value=low,
+                                                                      to_value=high)]
+            value = self.declare_parameter(name, default, descriptor).value
+            if low is not None and not (low <= value <= high):  # ranges are not enforced
+                raise ParameterValueError(f"{name} = {value} outside [{low}, {high}]")
+            return value
+
+        p = {
+            "method": declare("method", "project",
+                              "project: calibrated gains, model gravity, damped pinv; "
+                              "baseline: the thesis's eq. 2.2 + plain pinv, tare-relative"),
+            "use_momentum_observer": declare(
+                "use_momentum_observer", False,
+                "project method: generalized-momentum observer instead of the static "
+                "estimate (for moving arms)"),
+            "observer_gain_per_s": declare("observer_gain_per_s", 50.0,
+                                           "momentum observer bandwidth K [1/s]", 0.1, 1000.0),
+            "damping_m": declare("damping_m", 0.02,
+                                 "maximum damping lambda of the least-squares solution [m]",
+                                 0.0, 1.0),
+            "singular_threshold_m": declare(
+                "singular_threshold_m", 0.04,
+                "damping starts when the Jacobian's smallest singular value is below this [m]",
+                1e-6, 1.0),
+            "dead_band_n": declare("dead_band_n", 0.0,
+                                   "force magnitudes below this read 0 [N]", 0.0, 100.0),
+            "filter_cutoff_hz": declare("filter_cutoff_hz", 5.0,
+                                        "first-order low-pass cutoff of *_filtered [Hz]",
+                                        0.01, 1000.0),
+            "contact_on_threshold_n": declare("contact_on_threshold_n", 3.0,
+                                              "contact when |filtered force| reaches this [N]",
+                                              0.01, 1000.0),
+            "contact_off_threshold_n": declare(
+                "contact_off_threshold_n", 1.5,
+                "contact ends when |filtered force| falls below this [N] (hysteresis)",
+                0.0, 1000.0),
+            "contact_min_interval_s": declare("contact_min_interval_s", 0.5,
+                                              "at most one contact event per arm this often [s]",
+                                              0.0, 3600.0),
+            "end_effector_radius_m": declare("end_effector_radius_m", 0.04,
+                                             "rubber sphere radius for contact points [m]",
+                                             0.0, 0.5),
+            "max_input_age_s": declare("max_input_age_s", 0.05,
+                                       "older inputs never produce a wrench [s]", 0.0, 10.0),
+            "age_reference": declare("age_reference", "inputs",
+                                     "inputs: age vs the newest input and the pairing wait; "
+                                     "clock: node clock - stamp (use_sim_time with the sim)"),
+            "gains_file": declare("gains_file", "",
+                                  "per-joint torque gains YAML (ubot5_driver calibration); "
+                                  "empty = ubot5_driver's installed joint_torque_gains.yaml; "
+                                  "missing = nominal gains"),
+            "stats_period_s": declare("stats_period_s", 10.0,
+                                      "log processing-time statistics this often (wall) [s]; "
+                                      "0 = never", 0.0, 3600.0),
+            "base_frame_id": declare("base_frame_id", "base_link",
+                                     "frame of the wrenches and contact events (REP 105)"),
+        }
+        if p["method"] not in METHODS:
+            raise ParameterValueError(f"method must be one of {METHODS}, not '{p['method']}'")
+        if p["age_reference"] not in AGE_REFERENCES:
+            raise ParameterValueError(f"age_reference must be one of {AGE_REFERENCES}")
+        if p["contact_off_threshold_n"] > p["contact_on_threshold_n"]:
+            raise ParameterValueError("contact_off_threshold_n must not exceed the on threshold")
+        if not p["base_frame_id"]:
+            raise ParameterValueError("base_frame_id must not be empty")
+        return p
+
+    def _load_gains(self, path_text: str):
+        if path_text:
+            path = Path(path_text)
+        else:
+            try:
+                from ament_index_python.packages import get_package_share_directory
+
+                path = (Path(get_package_share_directory("ubot5_driver")) / "config"
+                        / "joint_torque_gains.yaml")
+            except Exception:  # package not found / no ament index
+                path = None
+        if path is None or not path.is_file():
+            self.get_logger().warning(
+                f"no calibration gains file ({path}): using nominal gains (eq. 2.2, eta 0.70)")
+            return None
+        try:
+            gains = load_joint_gains(path)
+        except ForceEstimatorError as exc:
+            self.get_logger().warning(f"{exc}: using nominal gains")
+            return None
+        self.get_logger().info(f"joint torque gains from {path} ({len(gains)} joints)")
+        return gains
+
+    # -- warnings --------------------------------------------------------------------------
+    def _warn(self, key: str, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last_warn.get(key, -math.inf) >= _WARN_PERIOD_S:
+            self._last_warn[key] = now
+            self.get_logger().warning(text)
+
+    def _reject(self, key: str, text: str) -> None:
+        self.rejected += 1
+        self._failing = True
+        self._warn(key, f"no wrench: {text}")
+
+    # -- inputs ----------------------------------------------------------------------------
+    def _on_joint_states(self, msg: JointState) -> None:
+        self._on_input("joint_states", "motor_currents", msg)
+
+    def _on_motor_currents(self, msg: JointState) -> None:
+        self._on_input("motor_currents", "joint_states", msg)
+
+    def _on_input(self, topic: str, other: str, msg: JointState) -> None:
+        problem = _malformed(msg, "effort" if topic == "motor_currents" else "position")
+        if problem:
+            self._reject(f"malformed {topic}", f"malformed {topic}: {problem}")
+            return
+        key = _stamp_ns(msg.header.stamp)
+        now = time.monotonic()
+        if key > self._newest_ns:
+            self._newest_ns = key
+        partner = self._pending[other].pop(key, None)
+        if partner is None:
+            pending = self._pending[topic]
+            pending[key] = (msg, now)
+            if len(pending) > _PENDING_MAX:  # drop the oldest: its partner never came
+                del pending[min(pending)]
+                self.unpaired += 1
+            return
+        partner_msg, received = partner
+        if topic == "joint_states":
+            joints, currents = msg, partner_msg
+        else:
+            joints, currents = partner_msg, msg
+        # stale?
+        if self._use_clock:
+            age_ns = self.get_clock().now().nanoseconds - key
+        else:
+            age_ns = max(int((now - received) * 1e9), self._newest_ns - key)
+        if age_ns > self._max_age_ns:
+            self._reject("stale", f"stale input ({age_ns / 1e6:.1f} ms old, max "
+                                  f"{self._max_age_ns / 1e6:.0f} ms)")
+            return
+        t0 = time.perf_counter()
+        self._process(joints, currents)
+        if self._stats_period > 0.0:
+            done = time.perf_counter()
+            self._proc_times.append(done - t0)
+            if now - self._stats_last >= self._stats_period:
+                self._log_stats(now)
+
+    def _log_stats(self, now: float) -> None:
+        times = np.array(self._proc_times) * 1e3
+        self._proc_times = []
+        self._stats_last = now
+        self.get_logger().info(
+            f"stats: {times.size} pairs, processing (estimate + 4 publishes) p50 "
+            f"{np.percentile(times, 50):.3f} ms, p99 {np.percentile(times, 99):.3f} ms, max "
+            f"{times.max():.2f} ms; totals: {self.samples} wrenches, {self.rejected} rejected, "
+            f"{self.unpaired} unpaired inputs")
+
+    def _process(self, joints: JointState, currents: JointState) -> None:
+        try:
+            positions = np.frombuffer(joints.position, dtype=float) if len(
+                joints.position) else np.zeros(0)
+            efforts = np.frombuffer(currents.effort, dtype=float) if len(
+                currents.effort) else np.zeros(0)
+            velocities = None
+            if self._need_velocity:
+                velocities = np.frombuffer(joints.velocity, dtype=float) if len(
+                    joints.velocity) else np.zeros(0)
+            stamp_s = joints.header.stamp.sec + joints.header.stamp.nanosec * 1e-9
+            est = self.estimator.update(stamp_s, joints.name, positions, efforts,
+                                        current_names=currents.name,
+                                        velocities_rad_s=velocities)
+        except (ForceEstimatorError, TypeError, ValueError) as exc:
+            self._reject("input", f"bad input: {exc}")
+            return
+        if self._failing:
+            self._failing = False
+            now = time.monotonic()
+            if now - self._last_warn.get("recovered", -math.inf) >= _WARN_PERIOD_S:
+                self._last_warn["recovered"] = now
+                self.get_logger().info("good input again: publishing wrenches")
+        self.samples += 1
+        for arm in est.tared_now:
+            self._tare_source[ARMS.index(arm)] = "self"
+            self.get_logger().info(
+                f"{arm} arm: no tare_state received, tared on the first good sample "
+                f"(t = {stamp_s:.3f} s); a tare_state from the driver replaces it")
+        stamp = joints.header.stamp
+        force, filtered = est.force_n, est.force_filtered_n
+        for k in range(2):
+            if not est.valid[k]:
+                continue
+            raw, filt = self._wrench[k], self._wrench_f[k]
+            raw.header.stamp = filt.header.stamp = stamp
+            f = raw.wrench.force
+            f.x, f.y, f.z = force[k].tolist()
+            f = filt.wrench.force
+            f.x, f.y, f.z = filtered[k].tolist()
+            pub_raw, pub_filt = self._pubs[k]
+            pub_raw.publish(raw)
+            pub_filt.publish(filt)
+            event = self.detector.update(ARMS[k], stamp_s, filtered[k],
+                                         est.end_effector_base_m[k])
+            if event is not None:
+                self._publish_event(event, stamp)
+
+    def _publish_event(self, event, stamp) -> None:
+        msg = ContactEvent()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self._p["base_frame_id"]
+        msg.arm = event.arm
+        msg.source = event.source
+        (msg.contact_point.x, msg.contact_point.y,
+         msg.contact_point.z) = event.contact_point_m.tolist()
+        (msg.contact_normal.x, msg.contact_normal.y,
+         msg.contact_normal.z) = event.contact_normal.tolist()
+        msg.force_n.x, msg.force_n.y, msg.force_n.z = event.force_n.tolist()
+        msg.force_magnitude_n = event.force_magnitude_n
+        msg.deflection_m = 0.0
+        self._event_pub.publish(msg)
+        self.get_logger().info(f"contact at the {event.arm} end-effector: "
+                               f"{event.force_magnitude_n:.1f} N")
+
+    def _on_tare_state(self, arm: str, msg: TareState) -> None:
+        if not msg.joint_names:
+            return  # never tared
+        if msg.arm and msg.arm != arm:
+            self._warn("tare", f"{arm}_arm/tare_state names arm '{msg.arm}': ignored")
+            return
+        stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        try:
+            if len(msg.currents_a) == len(msg.joint_names):
+                # our own conversion, so tare and samples use the same torque constants
+                self.estimator.tare(arm, msg.joint_names, msg.positions_rad,
+                                    currents_a=msg.currents_a, stamp_s=stamp_s)
+            else:
+                self.estimator.tare(arm, msg.joint_names, msg.positions_rad,
+                                    torques_nm=msg.torques_nm, stamp_s=stamp_s)
+        except ForceEstimatorError as exc:
+            self._warn("tare", f"{arm}_arm/tare_state rejected: {exc}")
+            return
+        self._tare_source[ARMS.index(arm)] = "driver"
+        self.get_logger().info(f"{arm} arm tared from tare_state (t = {stamp_s:.3f} s, "
+                               f"settled: {msg.settled})")
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = ForceEstimatorNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except ParameterValueError as exc:
+        print(f"force_estimator_node: invalid parameter: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if code:
+        sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()
