@@ -137,3 +137,28 @@ def _check_first_run(outcome, feedback, probe, node):
     assert {"ramp_up", "ramp_down"} <= phases
     assert {f.feedback.joint_name for f in feedback} == set(RIGHT)
     assert len(probe.messages("/joint_position_commands")) > 10
+
+
+def test_current_requests_reach_the_motors_thermally_limited(sim, probe):
+    probe.subscribe(JointState, "/joint_current_commands", qos=10)
+    probe.subscribe(JointState, "/motor_current_limits", qos=10)
+    node = NodeProcess(ROOT / "scripts" / "bin" / "ros2", "run", "ubot5_driver",
+                       "motor_interface_node", log_name="motor_interface_gateway")
+    try:
+        limits = probe.wait_for("/motor_current_limits", timeout_s=20.0)[-1]
+        allowed = dict(zip(limits.name, limits.effort))["right_arm_pan_joint"]
+        assert 1.4 <= allowed <= 3.0  # cold: above the continuous rating, within the H-bridge
+        pub = probe.publisher(JointState, "/joint_current_requests")
+        time.sleep(0.5)
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and not probe.messages("/joint_current_commands"):
+            pub.publish(JointState(name=["right_arm_pan_joint", "right_arm_elbow_joint"],
+                                   effort=[5.0, -0.2]))
+            time.sleep(0.05)
+        sent = probe.wait_for("/joint_current_commands", timeout_s=1.0)[-1]
+        pan, elbow = sent.effort
+        assert math.isclose(pan, allowed, rel_tol=0.05), (pan, allowed)
+        assert math.isclose(elbow, -0.2)
+        assert "thermal limit: right_arm_pan_joint" in node.output()
+    finally:
+        node.stop()

@@ -56,14 +56,14 @@ def solve_ik(geom: ArmGeometry, target_m: np.ndarray, seeds: np.ndarray, iterati
 
 def grid_locations(geom: ArmGeometry, count: int = LOCATION_COUNT,
                    spacing_m: float = GRID_SPACING_M, min_height_above_ground_m: float = 0.12,
-                   seed: int = 0) -> list[GridLocation]:
+                   seed: int = 0, offset_m=(0.0, 0.0, 0.0)) -> list[GridLocation]:
     """`count` reachable grid points in front of the body and below the shoulder, nearest first.
 
     Points are ordered by distance from a centre 0.25 m in front of and 0.17 m below the
     shoulder, so the grid is compact; each gets the IK posture of `solve_ik`.
     """
     shoulder = geom.shoulder
-    centre = shoulder + np.array([0.22, geom.sign * 0.03, -0.15])
+    centre = shoulder + np.array([0.22, geom.sign * 0.03, -0.15]) + np.asarray(offset_m)
     steps = np.arange(-3, 4) * spacing_m
     candidates = (centre + np.stack(np.meshgrid(steps, steps, steps, indexing="ij"),
                                     axis=-1).reshape(-1, 3))
@@ -90,3 +90,12 @@ def grid_locations(geom: ArmGeometry, count: int = LOCATION_COUNT,
                                     loc.position_base_m[1]))
     return [GridLocation(i + 1, loc.position_base_m, loc.posture_rad)
             for i, loc in enumerate(locations)]
+
+
+def calibration_postures(geom: ArmGeometry, count: int = 5) -> list[np.ndarray]:
+    """Postures for calibration, off the evaluation grid: the grid shifted by half a spacing
+    in every axis, `count` points spread over it."""
+    half = GRID_SPACING_M / 2
+    shifted = grid_locations(geom, count=4 * count, offset_m=(half, half, half), seed=1)
+    step = max(1, len(shifted) // count)
+    return [loc.posture_rad for loc in shifted[::step][:count]]

@@ -87,3 +87,15 @@ def test_bad_input(table):
         model.update([1.0, np.nan, 0.0, 0.0], DT)
     with pytest.raises(ThermalModelError):
         model.update(np.zeros(4), 0.0)
+
+
+def test_limit_currents_clips_to_the_allowance():
+    from ubot5_driver.thermal_model import limit_currents
+
+    limited, mask = limit_currents([2.0, -3.0, 0.5], [1.4, 1.4, 5.0])
+    assert limited.tolist() == [1.4, -1.4, 0.5]
+    assert mask.tolist() == [True, True, False]
+    with pytest.raises(ValueError, match="NaN"):
+        limit_currents([float("nan")], [1.0])
+    with pytest.raises(ValueError, match="limits"):
+        limit_currents([1.0, 2.0], [1.0])

@@ -45,7 +45,7 @@ from ubot5_driver.gain_calibration import GainCalibrationError, load_gains
 from ubot5_driver.motor_model import MotorModel, MotorModelError
 from ubot5_driver.stiction_routine import StictionRoutine, StictionRoutineError
 from ubot5_driver.tare import Tare, TareError, TareRecorder
-from ubot5_driver.thermal_model import ThermalModel
+from ubot5_driver.thermal_model import ThermalModel, limit_currents
 
 ARM_JOINTS = ("tilt", "pan", "twist", "elbow")
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -133,6 +133,10 @@ class MotorInterfaceNode(Node):
         self._index_cache: dict[tuple, dict[str, np.ndarray]] = {}
 
         self._cmd_pub = self.create_publisher(JointState, "joint_position_commands", COMMAND_QOS)
+        # Current gateway: controllers request currents here; they reach the motors limited
+        # by the thermal model (thesis 2.5.3).
+        self._current_pub = self.create_publisher(JointState, "joint_current_commands",
+                                                  COMMAND_QOS)
         self._temp_pub = self.create_publisher(JointState, "motor_temperatures", 10)
         self._limit_pub = self.create_publisher(JointState, "motor_current_limits", 10)
         sensors = MutuallyExclusiveCallbackGroup()
@@ -141,6 +145,8 @@ class MotorInterfaceNode(Node):
         self.create_subscription(JointState, "motor_currents", self._on_motor_currents,
                                  qos_profile_sensor_data, callback_group=sensors)
         self.create_subscription(JointState, "joint_position_commands", self._on_commands,
+                                 COMMAND_QOS, callback_group=sensors)
+        self.create_subscription(JointState, "joint_current_requests", self._on_current_requests,
                                  COMMAND_QOS, callback_group=sensors)
         for arm in self._arms.values():
             arm.state_pub = self.create_publisher(TareState, f"{arm.name}_arm/tare_state",
@@ -386,6 +392,33 @@ class MotorInterfaceNode(Node):
             if dt > 0:
                 self._thermal.update(values, min(dt, 1.0))
         self._last_thermal_t = t_s
+
+    def _on_current_requests(self, msg: JointState) -> None:
+        """Forward current requests [A] to the motors, clipped to the thermal allowance."""
+        names = list(msg.name)
+        unknown = [n for n in names if n not in self._table.joint_names]
+        if unknown or len(msg.effort) != len(names):
+            self._warn(f"current request rejected: unknown joints {unknown}" if unknown else
+                       f"current request rejected: {len(names)} names, {len(msg.effort)} values")
+            return
+        with self._lock:
+            if self._thermal is not None and set(names) <= set(self._thermal_names):
+                allowed_all = dict(zip(self._thermal_names, self._thermal.allowed_current_a()))
+                allowed = np.array([allowed_all[n] for n in names])
+            else:  # no currents seen yet: the continuous ratings
+                allowed = self._table.subset(names).continuous_current_a
+        try:
+            limited, clipped = limit_currents(msg.effort, allowed)
+        except ValueError as exc:
+            self._warn(f"current request rejected: {exc}")
+            return
+        if clipped.any():
+            self._warn("thermal limit: " + ", ".join(
+                f"{n} {r:+.2f} A -> {c:+.2f} A" for n, r, c, m in
+                zip(names, msg.effort, limited, clipped) if m))
+        out = JointState(name=names, effort=limited.tolist())
+        out.header = msg.header
+        self._current_pub.publish(out)
 
     def _fresh(self) -> tuple[bool, float]:
         age = time.monotonic() - self._last_sample_wall

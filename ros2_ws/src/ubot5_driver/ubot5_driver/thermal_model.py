@@ -127,3 +127,15 @@ class ThermalModel:
         out[heading] = t[heading]
         out[already] = 0.0
         return out
+
+
+def limit_currents(requested_a, allowed_a) -> tuple[np.ndarray, np.ndarray]:
+    """Requested motor currents [A] clipped to +-allowed [A]; also which ones were limited."""
+    requested = np.asarray(requested_a, dtype=float)
+    allowed = np.asarray(allowed_a, dtype=float)
+    if requested.shape != allowed.shape:
+        raise ValueError(f"{requested.size} requested currents but {allowed.size} limits")
+    if not np.all(np.isfinite(requested)):
+        raise ValueError("NaN or Inf current request")
+    limited = np.clip(requested, -allowed, allowed)
+    return limited, limited != requested
