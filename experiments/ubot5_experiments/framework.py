@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -41,15 +42,23 @@ class Progress:
         self._min_interval_s = min_interval_s
         self._last_print = 0.0
         self._start = time.monotonic()
+        self._task_start: dict[str, tuple[float, int]] = {}
 
     def update(self, task: str, done: int, total: int, detail: str = "") -> None:
         now = time.monotonic()
+        # A task's rate counts from its first report (a task restarted at 0 starts afresh).
+        started, first_done = self._task_start.get(task, (now, done))
+        if done < first_done:
+            started, first_done = now, done
+        self._task_start[task] = (started, first_done)
         if done < total and now - self._last_print < self._min_interval_s:
             return
         self._last_print = now
         elapsed = now - self._start
-        eta = elapsed / done * (total - done) if done else float("nan")
-        eta_text = f", eta {eta:.0f} s" if done and done < total else ""
+        rate_done = done - first_done
+        eta = ((now - started) / rate_done * (total - done) if rate_done > 0
+               else float("nan"))
+        eta_text = f", eta {eta:.0f} s" if math.isfinite(eta) and done < total else ""
         suffix = f" {detail}" if detail else ""
         print(f"[{elapsed:7.1f} s] {task}: {done}/{total}{eta_text}{suffix}", file=self._stream,
               flush=True)

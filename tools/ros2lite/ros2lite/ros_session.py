@@ -4,9 +4,16 @@ The node is hidden (``_ros2cli_<pid>``, like ros2cli's own nodes) and has no par
 services.  Waiting is done by the executor with timers and futures, never by sleeping
 in a loop.  Leaving the ``with`` block always destroys the node and shuts the context
 down, also after Ctrl-C.
+
+Signals: rclpy's own SIGINT/SIGTERM handlers shut the context down asynchronously, from
+under the running executor (this crashed ``topic hz`` now and then, and leaves no way to
+cancel an action goal).  So they are not installed: Ctrl-C is Python's KeyboardInterrupt,
+SIGTERM becomes SystemExit(143), both raised in the main thread; the executor waits in
+bounded steps (SIGNAL_CHECK_PERIOD) so that they are noticed promptly.
 """
 
 import os
+import signal
 import time
 
 import rclpy
@@ -16,6 +23,7 @@ from rclpy.task import Future
 
 NODE_NAME_PREFIX = '_ros2cli'
 GRAPH_POLL_PERIOD = 0.05
+SIGNAL_CHECK_PERIOD = 0.2
 
 
 def default_node_name(suffix=None):
@@ -23,29 +31,37 @@ def default_node_name(suffix=None):
     return f'{name}_{suffix}' if suffix else name
 
 
+def _terminate(signum, frame):
+    raise SystemExit(128 + signum)
+
+
 class RosSession:
-    """Context manager: ``with RosSession() as ros: ros.node ...; ros.spin_until(future)``.
+    """Context manager: ``with RosSession() as ros: ros.node ...; ros.spin_until(future)``."""
 
-    ``handle_sigint=False`` leaves SIGINT to Python (KeyboardInterrupt) instead of rclpy's
-    handler, which would shut the context down at once; a command that must still talk
-    to the graph after Ctrl-C (cancelling an action goal) needs that, and then spins in
-    bounded steps so that the interrupt is noticed.
-    """
-
-    def __init__(self, node_name=None, *, handle_sigint=True):
+    def __init__(self, node_name=None):
         self.node_name = node_name or default_node_name()
-        self.handle_sigint = handle_sigint
         self.node = None
         self.executor = None
         self._context_started = False
+        self._previous_handlers = {}
+        self._stop = None
+        self.deadline = None  # time.monotonic() after which no spinning continues
 
     def __enter__(self):
-        options = SignalHandlerOptions.ALL if self.handle_sigint else SignalHandlerOptions.NO
-        rclpy.init(signal_handler_options=options)
-        self._context_started = True
-        self.node = rclpy.create_node(self.node_name, start_parameter_services=False)
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
+        # Also when started with SIGINT ignored (a background job of a script), as rclpy would.
+        self._previous_handlers = {
+            signal.SIGINT: signal.signal(signal.SIGINT, signal.default_int_handler),
+            signal.SIGTERM: signal.signal(signal.SIGTERM, _terminate),
+        }
+        try:
+            rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+            self._context_started = True
+            self.node = rclpy.create_node(self.node_name, start_parameter_services=False)
+            self.executor = SingleThreadedExecutor()
+            self.executor.add_node(self.node)
+        except BaseException:
+            self.close()
+            raise
         return self
 
     def __exit__(self, exc_type, exc, traceback):
@@ -53,28 +69,44 @@ class RosSession:
         return False
 
     def close(self):
+        """Tear everything down; best effort, as this also runs after an interrupt."""
+        steps = []
         if self.executor is not None:
-            self.executor.shutdown(timeout_sec=0)
-            self.executor = None
+            steps.append(lambda: self.executor.shutdown(timeout_sec=0))
         if self.node is not None:
-            self.node.destroy_node()
-            self.node = None
+            steps.append(self.node.destroy_node)
         if self._context_started:
-            rclpy.try_shutdown()
-            self._context_started = False
+            steps.append(rclpy.try_shutdown)
+        for step in steps:
+            try:
+                step()
+            except Exception:  # nothing useful to report while exiting
+                pass
+        self.executor = None
+        self.node = None
+        self._context_started = False
+        for signum, handler in self._previous_handlers.items():
+            if handler is not None:
+                signal.signal(signum, handler)
+        self._previous_handlers = {}
 
     def ok(self):
         return rclpy.ok()
 
+    def set_timeout(self, seconds):
+        """End every wait of this session, including spin_forever(), after ``seconds``."""
+        self.deadline = time.monotonic() + seconds
+
     def spin_until(self, future, timeout_sec=None):
-        """Spin until ``future`` is done or the timeout passes; return future.done()."""
-        if self.handle_sigint:
-            self.executor.spin_until_future_complete(future, timeout_sec=timeout_sec)
-            return future.done()
-        # Without rclpy's SIGINT handler a blocking wait would hide Ctrl-C: wait in steps.
+        """Spin until ``future`` is done or the timeout (or session deadline) passes.
+
+        Returns future.done().
+        """
         deadline = None if timeout_sec is None else time.monotonic() + timeout_sec
+        if self.deadline is not None:
+            deadline = self.deadline if deadline is None else min(deadline, self.deadline)
         while not future.done() and rclpy.ok():
-            step = 0.2
+            step = SIGNAL_CHECK_PERIOD
             if deadline is not None:
                 step = min(step, deadline - time.monotonic())
                 if step <= 0:
@@ -88,14 +120,13 @@ class RosSession:
             self.spin_until(Future(), timeout_sec=seconds)
 
     def spin_forever(self):
-        """Process callbacks until Ctrl-C or until ``stop()`` completes the stop future."""
+        """Process callbacks until Ctrl-C or until ``stop()`` is called."""
         self._stop = Future()
         self.spin_until(self._stop)
 
     def stop(self):
-        stop = getattr(self, '_stop', None)
-        if stop is not None and not stop.done():
-            stop.set_result(True)
+        if self._stop is not None and not self._stop.done():
+            self._stop.set_result(True)
 
     def wait_for(self, predicate, timeout_sec=None, period=GRAPH_POLL_PERIOD):
         """Spin until ``predicate()`` is true (checked by a timer); return its last value."""

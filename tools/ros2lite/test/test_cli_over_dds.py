@@ -131,6 +131,8 @@ COMMANDS = {
     'pub_once': ('topic', 'pub', '--once', '/ros2lite_test/commands', 'std_msgs/msg/String',
                  "{data: 'from the test'}"),
     'interface_show': ('interface', 'show', 'std_msgs/msg/Header'),
+    'echo_timeout': ('topic', 'echo', '/ros2lite_test/nobody_publishes', 'std_msgs/msg/String',
+                     '--timeout', '1'),
 }
 
 
@@ -301,6 +303,11 @@ def test_topic_hz_reports_the_rate_and_stops_cleanly_on_ctrl_c(graph):
     assert 'Traceback' not in err, err
 
 
+def test_topic_echo_timeout_ends_a_wait_without_messages(results):
+    result = result_of(results, 'echo_timeout')
+    assert result.stdout == ''
+
+
 def test_interface_show_header(results):
     result = result_of(results, 'interface_show')
     assert result.stdout.startswith('# Standard metadata for higher-level stamped data types.\n')
@@ -310,8 +317,9 @@ def test_interface_show_header(results):
 
 def test_action_list_and_send_goal(graph, results):
     if graph.action_type is None:
-        pytest.skip('no action interface type is installed (the ROS 2 Jazzy wheels ship '
-                    'none); build one into the ament prefix path to run this test')
+        pytest.skip('no action type with type support is installed (the ROS 2 Jazzy wheels '
+                    'ship none); source scripts/env.sh with ros2_ws built (ubot5_interfaces '
+                    'has one) to run this test')
     listed = result_of(results, 'action_list')
     assert f'/ros2lite_test/action [{graph.action_type}]' in listed.stdout.splitlines()
     result = result_of(results, 'send_goal')

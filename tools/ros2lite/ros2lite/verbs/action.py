@@ -61,9 +61,9 @@ def send_goal(args):
     except ValueError as exc:
         return f'Failed to populate message fields: {exc}'
 
-    # rclpy's own SIGINT handler would shut the context down at once, and with it the
-    # chance to cancel the goal: take Ctrl-C as KeyboardInterrupt instead.
-    with RosSession(handle_sigint=False) as ros:
+    # Ctrl-C arrives as KeyboardInterrupt with the context still up (see ros_session), so
+    # the goal can still be cancelled.
+    with RosSession() as ros:
         from rclpy.action import ActionClient
 
         client = ActionClient(ros.node, action_class, args.action_name)

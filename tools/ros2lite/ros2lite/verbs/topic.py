@@ -110,7 +110,7 @@ def add_sub_verbs(subparsers):
     parser.add_argument('--once', action='store_true',
                         help='Print the first message received and then exit')
     parser.add_argument('--timeout', metavar='N', type=positive_float, default=None,
-                        help='Exit after N seconds')
+                        help='Exit after N seconds (also while waiting for the topic)')
     parser.set_defaults(main=echo)
 
     parser = subparsers.add_parser('hz', help='Print the average publishing rate to screen')
@@ -296,7 +296,7 @@ def echo(args):
 
     with RosSession() as ros:
         if args.timeout is not None:
-            ros.node.create_timer(args.timeout, ros.stop)
+            ros.set_timeout(args.timeout)
         if msg_class is None:
             type_name = _wait_for_topic_type(ros, topic_name)
             if type_name is None:
