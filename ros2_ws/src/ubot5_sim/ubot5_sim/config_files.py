@@ -1,8 +1,10 @@
-"""Where ubot5_sim's YAML files are: the source tree, else the installed share directory."""
+"""ubot5_sim's YAML files: found in the source tree, else the installed share directory."""
 
 from __future__ import annotations
 
 from pathlib import Path
+
+import yaml
 
 PACKAGE_NAME = "ubot5_sim"
 
@@ -22,3 +24,15 @@ def config_file_path(filename: str) -> Path:
     if not installed.is_file():
         raise FileNotFoundError(f"cannot find {filename}: not at {source} nor {installed}")
     return installed
+
+
+def read_config_mapping(filename: str, path: Path | str | None, what: str) -> dict:
+    """The mapping in `path` (default: `config/<filename>`) [raises ValueError naming `what`]."""
+    try:
+        path = Path(path) if path is not None else config_file_path(filename)
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ValueError(f"cannot read {what} {path}: {exc}") from exc
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a mapping at the top level")
+    return data

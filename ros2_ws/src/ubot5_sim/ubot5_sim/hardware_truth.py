@@ -12,11 +12,10 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
-import yaml
 from ubot5_description.actuators import ActuatorTable
 from ubot5_description.joint_kinds import joint_kind
 
-from ubot5_sim.config_files import config_file_path
+from ubot5_sim.config_files import read_config_mapping
 
 CONFIG_FILE = "hardware_truth.yaml"
 
@@ -25,18 +24,12 @@ class HardwareTruthError(ValueError):
     """The hardware-truth configuration is missing a value or holds an invalid one."""
 
 
-
-
 def load_truth_config(path: Path | str | None = None) -> dict:
     """Read the hardware-truth ranges (default: `config/hardware_truth.yaml` of ubot5_sim)."""
-    path = Path(path) if path is not None else _config_path()
     try:
-        config = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise HardwareTruthError(f"cannot read hardware truth config {path}: {exc}") from exc
-    if not isinstance(config, dict):
-        raise HardwareTruthError(f"{path}: expected a mapping at the top level")
-    return config
+        return read_config_mapping(CONFIG_FILE, path, "hardware truth config")
+    except ValueError as exc:
+        raise HardwareTruthError(str(exc)) from exc
 
 
 @dataclass(frozen=True)
@@ -108,8 +101,6 @@ def _range(config: dict, *keys: str) -> tuple[float, float]:
     return low, high
 
 
-
-
 def _draw(rng: np.random.Generator, ranges: list[tuple[float, float]]) -> np.ndarray:
     low, high = np.array(ranges).T
     return rng.uniform(low, high)
@@ -175,12 +166,6 @@ def draw_hardware_truth(seed: int, table: ActuatorTable, config: dict | None = N
         viscous_nm_s_per_rad=viscous,
     )
 
-
-def _config_path() -> Path:
-    try:
-        return config_file_path(CONFIG_FILE)
-    except FileNotFoundError as exc:
-        raise HardwareTruthError(str(exc)) from exc
 
 
 def _kind_of(joint_name: str, kinds) -> str:

@@ -13,11 +13,10 @@ import enum
 from pathlib import Path
 
 import numpy as np
-import yaml
 from ubot5_description.actuators import ActuatorTable
 from ubot5_description.joint_kinds import joint_kind
 
-from ubot5_sim.config_files import config_file_path
+from ubot5_sim.config_files import read_config_mapping
 
 GAINS_FILE = "servo_gains.yaml"
 GAIN_KEYS = ("position_kp_a_per_rad", "position_kd_a_s_per_rad", "velocity_kp_a_s_per_rad",
@@ -38,20 +37,12 @@ class ServoGainsError(ValueError):
     """The servo gains are missing a value or hold an invalid one."""
 
 
-
-
 def load_servo_gains(path: Path | str | None = None) -> dict:
     """Read the servo gains (default: `config/servo_gains.yaml` of ubot5_sim)."""
-    path = Path(path) if path is not None else _config_path()
     try:
-        gains = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise ServoGainsError(f"cannot read servo gains {path}: {exc}") from exc
-    if not isinstance(gains, dict):
-        raise ServoGainsError(f"{path}: expected a mapping at the top level")
-    return gains
-
-
+        return read_config_mapping(GAINS_FILE, path, "servo gains")
+    except ValueError as exc:
+        raise ServoGainsError(str(exc)) from exc
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:
@@ -242,12 +233,6 @@ class MotorServo:
         np.maximum(command, self._negative_limit_a, out=command)
         return command.copy()
 
-
-def _config_path() -> Path:
-    try:
-        return config_file_path(GAINS_FILE)
-    except FileNotFoundError as exc:
-        raise ServoGainsError(str(exc)) from exc
 
 
 def _kind_of(joint_name: str, kinds) -> str:
