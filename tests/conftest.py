@@ -102,6 +102,37 @@ class Probe:
         self._thread.join(timeout=2.0)
 
 
+class ActionSide:
+    """The action client on its own node, spun only by the test thread: rclpy's ActionClient
+    drops responses that arrive (in another executor thread) before it has filed the request's
+    sequence number ("Ignoring unexpected ... response")."""
+
+    def __init__(self, probe, action_type, name):
+        from rclpy.action import ActionClient
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+
+        self.node = Node(f"test_action_side_{id(self)}", context=probe.context)
+        self.executor = SingleThreadedExecutor(context=probe.context)
+        self.executor.add_node(self.node)
+        self.client = ActionClient(self.node, action_type, name)
+
+    def wait(self, future, timeout_s, what):
+        self.executor.spin_until_future_complete(future, timeout_sec=timeout_s)
+        assert future.done(), f"{what} did not complete within {timeout_s} s"
+        return future.result()
+
+    def spin_for(self, seconds):
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def close(self):
+        self.client.destroy()
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
 class NodeProcess:
     """A node started by one of the project's scripts; its output kept for failure messages."""
 
@@ -142,7 +173,8 @@ def sim(probe):
     """The simulator, started by scripts/sim.sh, publishing joint states."""
     from sensor_msgs.msg import JointState
 
-    proc = NodeProcess(ROOT / "scripts" / "sim.sh", "-p", "seed:=1", log_name="sim")
+    # seed 0: the robot whose calibration ubot5_driver/config/joint_torque_gains.yaml holds
+    proc = NodeProcess(ROOT / "scripts" / "sim.sh", "-p", "seed:=0", log_name="sim")
     probe.subscribe(JointState, "/joint_states")
     probe.subscribe(JointState, "/motor_currents")
     try:

@@ -10,12 +10,14 @@ from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from ubot5_interfaces.srv import ApplyEndpointForce
 
-# Stiction in the simulated joints holds ~3 N at the end-effector with no current change, so
-# a load must clearly exceed it to register; 8 N does. This test checks the estimator reads
-# the applied force within a coarse band (direction and magnitude); the accuracy figures are
-# the force-accuracy experiment's job. Tolerance: |f_est - f_applied| <= 0.5 |f_applied|.
+# The streaming estimate (currents as they are, no stiction routine): the simulated gearboxes
+# hold loads inside their efficiency band plus stiction with no current change, so a load must
+# clearly exceed it to register; 8 N does, but with errors of a few newtons off-axis. Stated
+# tolerance: the loaded axis reads at least half the load with the right sign, and
+# |f_est - f_applied| <= 0.6 |f_applied|. Accuracy is the static test's and the
+# force-accuracy experiment's job.
 FORCE_N = 8.0
-TOLERANCE = 0.5
+TOLERANCE = 0.6
 
 
 @pytest.fixture(scope="module")
@@ -57,6 +59,7 @@ def test_self_tares_and_reads_applied_force(sim, probe, estimator):
         clear = ApplyEndpointForce.Request(arm="right", enable=False)
         probe.call(ApplyEndpointForce, "/sim/apply_endpoint_force", clear)
     applied = np.array([0.0, 0.0, -FORCE_N])
+    assert loaded[2] <= -0.5 * FORCE_N, f"read {loaded} N for {applied} N"
     error = np.linalg.norm(loaded - applied)
     print(f"idle {idle} N; applied {applied} N, read {loaded} N")
     assert error <= TOLERANCE * FORCE_N, f"read {loaded} N for {applied} N"
@@ -89,3 +92,62 @@ def test_malformed_currents_never_give_nan(sim, probe, estimator):
     assert all(math.isfinite(v) for v in values)
     assert estimator.alive()
     assert "no wrench" in estimator.output()
+
+
+def test_four_newtons_static_measurement_over_dds(sim, probe, estimator):
+    """The project's static procedure over DDS: tare (motor interface), the stiction routine
+    (thesis 3.2) unloaded and again under 4 N; the estimator turns the driver's breakaway
+    load torques into right_arm/wrench_static. Stated tolerance: the loaded axis within 35 %
+    of the load. In-process (scripts/experiment force_accuracy) the same procedure reads 4 N
+    within 2 % in every direction; over DDS the breakaway currents of tilt, pan and twist come
+    out lower and vary from run to run (off-axis errors up to ~3 N seen; open in issue 3), so
+    this test checks the pipeline and the loaded axis, not the accuracy."""
+    from conftest import ActionSide
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_srvs.srv import Trigger
+    from ubot5_interfaces.action import ReduceStiction
+
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    probe.subscribe(WrenchStamped, "/right_arm/wrench_static", qos=latched)
+    driver = NodeProcess(ROOT / "scripts" / "bin" / "ros2", "run", "ubot5_driver",
+                         "motor_interface_node", "--ros-args", "-p", "tare_max_wait_s:=6.0",
+                         "-p", "stiction_ramp_rate_rad_s:=0.01", log_name="force_driver")
+    side = ActionSide(probe, ReduceStiction, "/right_arm/reduce_stiction")
+    force = np.array([0.0, 0.0, -4.0])
+
+    def reduce_stiction():
+        assert side.client.wait_for_server(timeout_sec=20.0), driver.output()
+        goal = side.wait(side.client.send_goal_async(ReduceStiction.Goal(arm="right")), 10.0,
+                         "goal")
+        assert goal.accepted
+        result = side.wait(goal.get_result_async(), 60.0, "stiction routine").result
+        assert result.success, result.message
+
+    probe.subscribe(JointState, "/motor_current_limits", qos=10)
+    try:
+        # The driver publishes current limits once its sensor samples flow.
+        probe.wait_for("/motor_current_limits", timeout_s=20.0)
+        tare = probe.call(Trigger, "/right_arm/tare", Trigger.Request(), timeout_s=20.0)
+        assert tare.success, tare.message
+        time.sleep(0.3)
+        reduce_stiction()  # the static reference
+        request = ApplyEndpointForce.Request(arm="right", frame_id="base_link", enable=True)
+        request.force_n.x, request.force_n.y, request.force_n.z = force.tolist()
+        assert probe.call(ApplyEndpointForce, "/sim/apply_endpoint_force", request).success
+        try:
+            time.sleep(0.3)
+            probe.clear("/right_arm/wrench_static")
+            reduce_stiction()
+            msg = probe.wait_for("/right_arm/wrench_static", timeout_s=5.0)[-1]
+        finally:
+            probe.call(ApplyEndpointForce, "/sim/apply_endpoint_force",
+                       ApplyEndpointForce.Request(arm="right", enable=False))
+        static = np.array([msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z])
+        print(f"static {static} N for {force} N")
+        assert msg.header.frame_id == "base_link"
+        assert abs(static[2] - force[2]) <= 0.35 * abs(force[2]), static
+        assert "static reference from breakaway loads" in estimator.output()
+    finally:
+        side.close()
+        driver.stop()

@@ -3,44 +3,13 @@
 import math
 import time
 
-from conftest import ROOT, NodeProcess
+from conftest import ROOT, ActionSide, NodeProcess
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 RIGHT = [f"right_arm_{j}_joint" for j in ("tilt", "pan", "twist", "elbow")]
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-class _ActionSide:
-    """The action client on its own node, spun only by the test thread: rclpy's ActionClient
-    drops responses that arrive (in another executor thread) before it has filed the request's
-    sequence number ("Ignoring unexpected ... response")."""
-
-    def __init__(self, probe, action_type, name):
-        from rclpy.action import ActionClient
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
-
-        self.node = Node(f"test_action_side_{id(self)}", context=probe.context)
-        self.executor = SingleThreadedExecutor(context=probe.context)
-        self.executor.add_node(self.node)
-        self.client = ActionClient(self.node, action_type, name)
-
-    def wait(self, future, timeout_s, what):
-        self.executor.spin_until_future_complete(future, timeout_sec=timeout_s)
-        assert future.done(), f"{what} did not complete within {timeout_s} s"
-        return future.result()
-
-    def spin_for(self, seconds):
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.02)
-
-    def close(self):
-        self.client.destroy()
-        self.executor.shutdown()
-        self.node.destroy_node()
 
 
 def test_tare_and_reduce_stiction_on_the_right_arm(sim, probe):
@@ -74,7 +43,7 @@ def test_tare_and_reduce_stiction_on_the_right_arm(sim, probe):
         assert all(math.isfinite(v) for v in tare.torques_nm)
         assert 0.0 <= tare.settle_wait_s <= 6.5
 
-        side = _ActionSide(probe, ReduceStiction, "/right_arm/reduce_stiction")
+        side = ActionSide(probe, ReduceStiction, "/right_arm/reduce_stiction")
         try:
             assert side.client.wait_for_server(timeout_sec=10.0), "no reduce_stiction server"
             feedback = []

@@ -72,10 +72,15 @@ def test_gains_file_round_trip(tmp_path):
         load_gains(tmp_path / "missing.yaml")
 
 
-def test_default_gains_file_is_uncalibrated():
+def test_default_gains_file_is_a_plausible_calibration():
+    """The committed file: the calibration of the default simulated robot (seed 0)."""
     from pathlib import Path
 
     path = Path(__file__).resolve().parents[1] / "config" / "joint_torque_gains.yaml"
     gains = load_gains(path)
     assert len(gains) == 8
-    assert all(entry["gain"] == 1.0 for entry in gains.values())
+    for joint, entry in gains.items():
+        assert 0.7 < entry["gain"] < 1.5, joint
+        assert 0.4 < entry["efficiency"] <= 1.0, joint
+        assert entry["r_squared"] > 0.99, joint
+    assert "calibrate_gains" in path.read_text()

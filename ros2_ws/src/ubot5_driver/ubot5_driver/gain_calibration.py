@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+GAINS_FILE = "joint_torque_gains.yaml"
 ROOT_KEY = "joint_torque_gains"
 
 
@@ -216,3 +217,14 @@ def load_gains(path: Path | str) -> dict[str, dict]:
             raise GainCalibrationError(f"{path}: joint '{name}' gain {gain} must be > 0")
         result[str(name)] = dict(entry)
     return result
+
+
+def default_gains_path() -> Path | None:
+    """The installed `config/joint_torque_gains.yaml` of ubot5_driver, or None."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        path = Path(get_package_share_directory("ubot5_driver")) / "config" / GAINS_FILE
+    except (ImportError, LookupError, OSError, ValueError):
+        return None
+    return path if path.is_file() else None

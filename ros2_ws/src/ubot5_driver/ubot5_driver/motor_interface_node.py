@@ -21,7 +21,6 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
-from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -41,7 +40,7 @@ from ubot5_description.actuators import ActuatorTableError, load_actuator_table
 from ubot5_interfaces.action import ReduceStiction
 from ubot5_interfaces.msg import TareState
 
-from ubot5_driver.gain_calibration import GainCalibrationError, load_gains
+from ubot5_driver.gain_calibration import GainCalibrationError, default_gains_path, load_gains
 from ubot5_driver.motor_model import MotorModel, MotorModelError
 from ubot5_driver.stiction_routine import StictionRoutine, StictionRoutineError
 from ubot5_driver.tare import Tare, TareError, TareRecorder
@@ -78,8 +77,8 @@ def _stamp_s(stamp) -> float:
 
 
 def _stamp(t_s: float) -> Time:
-    sec = int(math.floor(t_s))
-    return Time(sec=sec, nanosec=min(int(round((t_s - sec) * 1e9)), 999_999_999))
+    ns = round(t_s * 1e9)
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 class _Arm:
@@ -91,6 +90,7 @@ class _Arm:
         self.routine_settings = routine_settings
         self.tare_busy = False
         self.state_pub = None
+        self.breakaway_pub = None
 
 
 class MotorInterfaceNode(Node):
@@ -152,6 +152,8 @@ class MotorInterfaceNode(Node):
             arm.state_pub = self.create_publisher(TareState, f"{arm.name}_arm/tare_state",
                                                   LATCHED_QOS)
             arm.state_pub.publish(TareState(arm=arm.name))  # never tared
+            arm.breakaway_pub = self.create_publisher(
+                JointState, f"{arm.name}_arm/breakaway_load", LATCHED_QOS)
             self.create_service(Trigger, f"{arm.name}_arm/tare",
                                 lambda req, res, a=arm: self._on_tare(a, req, res),
                                 callback_group=self._group)
@@ -238,14 +240,7 @@ class MotorInterfaceNode(Node):
         return p
 
     def _load_gains(self, path_text: str):
-        if path_text:
-            path = Path(path_text)
-        else:
-            try:
-                path = (Path(get_package_share_directory("ubot5_driver")) / "config"
-                        / "joint_torque_gains.yaml")
-            except PackageNotFoundError:
-                path = None
+        path = Path(path_text) if path_text else default_gains_path()
         if path is None or not path.exists():
             self._gains_source = "nothing (no calibration file: gains 1.0)"
             self.get_logger().warning(f"no calibration file {path}: nominal gains 1.0")
@@ -301,7 +296,7 @@ class MotorInterfaceNode(Node):
         js, mc = self._latest_js, self._latest_mc
         if js is None or mc is None:
             return
-        t_js, t_mc = self._time_of(js.header.stamp), self._time_of(mc.header.stamp)
+        t_js, t_mc = _stamp_s(js.header.stamp), _stamp_s(mc.header.stamp)
         if t_js != t_mc or t_js == self._last_pair_stamp:
             if abs(t_js - t_mc) > 0.5:
                 self._warn(f"joint_states and motor_currents stamps differ by "
@@ -319,15 +314,6 @@ class MotorInterfaceNode(Node):
         positions = np.asarray(js.position, dtype=float)
         currents = np.asarray(mc.effort, dtype=float)
         self._process(t_js, list(js.name), positions, list(mc.name), currents)
-
-    def _time_of(self, stamp) -> float:
-        """Stamp [s]; repairs a stamp whose nanoseconds rounded up to 1e9 and wrapped to 0
-        without carrying into the seconds (1 s back in time, seen from ubot5_sim's sim_node)."""
-        t = _stamp_s(stamp)
-        last = self._last_sample_t
-        if stamp.nanosec == 0 and last is not None and 0.0 < last - t <= 1.0 and t + 1.0 >= last:
-            return t + 1.0
-        return t
 
     def _process(self, t_s, pos_names, positions, cur_names, currents) -> None:
         commands = []
@@ -548,6 +534,17 @@ class MotorInterfaceNode(Node):
                 return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 
+    def _publish_breakaway_load(self, arm: _Arm, res) -> None:
+        """The load torque each joint holds, from its two breakaway currents (thesis 3.2 with
+        the gearbox's drive/back-drive asymmetry undone): friction-free static torques."""
+        load = arm.recorder.model.breakaway_load(res.high_current_a, res.low_current_a).load_nm
+        with self._lock:
+            stamp = _stamp(self._last_sample_t or 0.0)
+        msg = JointState(name=list(arm.joints), position=_floats(res.final_position_rad),
+                         effort=_floats(load))
+        msg.header.stamp = stamp
+        arm.breakaway_pub.publish(msg)
+
     def _execute_stiction(self, arm: _Arm, goal_handle):
         goal = goal_handle.request
         settings = dict(arm.routine_settings)
@@ -630,6 +627,7 @@ class MotorInterfaceNode(Node):
         else:
             result.success, result.message = res.success, res.message
             if res.success:
+                self._publish_breakaway_load(arm, res)
                 goal_handle.succeed()
             else:
                 goal_handle.abort()

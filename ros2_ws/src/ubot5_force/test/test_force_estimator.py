@@ -194,21 +194,19 @@ def test_current_names_in_another_order(model):
 
 
 def test_gains_file(tmp_path, model):
-    path = tmp_path / "joint_torque_gains.yaml"
-    path.write_text("joints:\n  right_arm_tilt_joint: {gain: 1.25}\n"
-                    "  right_arm_pan_joint:\n    gain: 0.8\n")
+    path = tmp_path / "joint_torque_gains.yaml"  # ubot5_driver's gain_calibration format
+    path.write_text(
+        "joint_torque_gains:\n  produced_by: test\n  nominal_efficiency: 0.7\n  joints:\n"
+        "    right_arm_tilt_joint: {gain: 1.25, method: figure_2_1_slope, slope: 0.8}\n"
+        "    right_arm_pan_joint:\n      gain: 0.8\n")
     gains = load_joint_gains(path)
     assert gains == {"right_arm_tilt_joint": 1.25, "right_arm_pan_joint": 0.8}
     est = ForceEstimator(model=model, joint_gains=gains)
     base = ForceEstimator(EstimatorConfig(method="baseline"), model=model, joint_gains=gains)
     assert est.torque_per_amp[1, 0] == pytest.approx(1.25 * base.torque_per_amp[1, 0])
     assert est.torque_per_amp[0, 0] == pytest.approx(base.torque_per_amp[0, 0])
-    # ubot5_driver's gain_calibration format
-    (tmp_path / "driver.yaml").write_text(
-        "joint_torque_gains:\n  produced_by: test\n  nominal_efficiency: 0.7\n  joints:\n"
-        "    right_arm_tilt_joint: {gain: 1.08, method: figure_2_1_slope, slope: 0.93}\n")
-    assert load_joint_gains(tmp_path / "driver.yaml") == {"right_arm_tilt_joint": 1.08}
-    (tmp_path / "bad.yaml").write_text("right_arm_tilt_joint: {gain: -1}\n")
+    (tmp_path / "bad.yaml").write_text(
+        "joint_torque_gains:\n  joints:\n    right_arm_tilt_joint: {gain: -1}\n")
     with pytest.raises(ForceEstimatorError):
         load_joint_gains(tmp_path / "bad.yaml")
     with pytest.raises(ForceEstimatorError):

@@ -196,51 +196,16 @@ def nominal_torque_per_amp(table=None) -> np.ndarray:
 
 
 def load_joint_gains(path: Path | str) -> dict[str, float]:
-    """Per-joint torque gains from ubot5_driver's calibration YAML.
+    """Per-joint multipliers on eq. 2.2 from ubot5_driver's calibration file (its `gain`).
 
-    Format: a mapping joint name -> {gain: float, ...}, either at the top level, under
-    `joints:`, or under `<node>: ros__parameters:` (`gain` multiplies the eq. 2.2 nominal
-    torque). Raises ForceEstimatorError (OSError-derived problems included) on a bad file.
+    Raises ForceEstimatorError on a missing or malformed file.
     """
-    import yaml
+    from ubot5_driver.gain_calibration import GainCalibrationError, load_gains
 
     try:
-        data = yaml.safe_load(Path(path).read_text())
-    except OSError as exc:
-        raise ForceEstimatorError(f"cannot read gains file {path}: {exc}") from exc
-    except yaml.YAMLError as exc:
-        raise ForceEstimatorError(f"gains file {path} is not YAML: {exc}") from exc
-
-    def find(node, depth=0):
-        if not isinstance(node, dict) or depth > 3:
-            return None
-        entries = {k: v for k, v in node.items() if isinstance(v, dict) and "gain" in v}
-        if entries:
-            return entries
-        for key in ("joints", "ros__parameters"):
-            if key in node:
-                found = find(node[key], depth + 1)
-                if found:
-                    return found
-        for value in node.values():
-            found = find(value, depth + 1)
-            if found:
-                return found
-        return None
-
-    entries = find(data) or {}
-    gains = {}
-    for name, entry in entries.items():
-        try:
-            gain = float(entry["gain"])
-        except (TypeError, ValueError) as exc:
-            raise ForceEstimatorError(f"{path}: joint '{name}' gain is not a number") from exc
-        if not (math.isfinite(gain) and gain > 0):
-            raise ForceEstimatorError(f"{path}: joint '{name}' gain must be > 0, not {gain}")
-        gains[str(name)] = gain
-    if not gains:
-        raise ForceEstimatorError(f"{path}: no per-joint 'gain' entries")
-    return gains
+        return {joint: float(entry["gain"]) for joint, entry in load_gains(path).items()}
+    except GainCalibrationError as exc:
+        raise ForceEstimatorError(str(exc)) from exc
 
 
 class ForceEstimator:

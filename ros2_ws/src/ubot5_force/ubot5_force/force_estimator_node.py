@@ -37,6 +37,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
+from ubot5_driver.gain_calibration import default_gains_path
 from ubot5_interfaces.msg import ContactEvent, TareState
 
 from ubot5_force.arm_model import ARMS
@@ -91,6 +92,12 @@ class ForceEstimatorNode(Node):
                 use_momentum_observer=p["use_momentum_observer"],
                 observer_gain_per_s=p["observer_gain_per_s"], auto_tare=True,
                 max_input_age_s=p["max_input_age_s"]), joint_gains=gains)
+            # Static measurements from the driver's breakaway load torques: the first one
+            # after a tare is the reference, later ones give {arm}_arm/wrench_static.
+            self.static_estimator = ForceEstimator(EstimatorConfig(
+                method="project", damping_m=p["damping_m"],
+                singular_threshold_m=p["singular_threshold_m"], auto_tare=True,
+                max_input_age_s=p["max_input_age_s"]), model=self.estimator.model)
             self.detector = ContactDetector(p["contact_on_threshold_n"],
                                             p["contact_off_threshold_n"],
                                             p["contact_min_interval_s"],
@@ -130,9 +137,16 @@ class ForceEstimatorNode(Node):
                                  qos_profile_sensor_data)
         self.create_subscription(JointState, "motor_currents", self._on_motor_currents,
                                  qos_profile_sensor_data)
+        self._latest_joint_state: JointState | None = None
+        self._static_pubs = {}
         for arm in ARMS:
             self.create_subscription(TareState, f"{arm}_arm/tare_state",
                                      lambda msg, arm=arm: self._on_tare_state(arm, msg), TARE_QOS)
+            self.create_subscription(JointState, f"{arm}_arm/breakaway_load",
+                                     lambda msg, arm=arm: self._on_breakaway_load(arm, msg),
+                                     TARE_QOS)
+            self._static_pubs[arm] = self.create_publisher(
+                WrenchStamped, f"{arm}_arm/wrench_static", TARE_QOS)
         observer = " + momentum observer" if self._need_velocity else ""
         self.get_logger().info(
             f"force estimator up: method {p['method']}{observer}, damping {p['damping_m']:g} m, "
@@ -213,16 +227,7 @@ class ForceEstimatorNode(Node):
         return p
 
     def _load_gains(self, path_text: str):
-        if path_text:
-            path = Path(path_text)
-        else:
-            try:
-                from ament_index_python.packages import get_package_share_directory
-
-                path = (Path(get_package_share_directory("ubot5_driver")) / "config"
-                        / "joint_torque_gains.yaml")
-            except Exception:  # package not found / no ament index
-                path = None
+        path = Path(path_text) if path_text else default_gains_path()
         if path is None or not path.is_file():
             self.get_logger().warning(
                 f"no calibration gains file ({path}): using nominal gains (eq. 2.2, eta 0.70)")
@@ -249,6 +254,7 @@ class ForceEstimatorNode(Node):
 
     # -- inputs ----------------------------------------------------------------------------
     def _on_joint_states(self, msg: JointState) -> None:
+        self._latest_joint_state = msg
         self._on_input("joint_states", "motor_currents", msg)
 
     def _on_motor_currents(self, msg: JointState) -> None:
@@ -387,8 +393,50 @@ class ForceEstimatorNode(Node):
             self._warn("tare", f"{arm}_arm/tare_state rejected: {exc}")
             return
         self._tare_source[ARMS.index(arm)] = "driver"
+        self.static_estimator.clear_tare(arm)
         self.get_logger().info(f"{arm} arm tared from tare_state (t = {stamp_s:.3f} s, "
                                f"settled: {msg.settled})")
+
+
+    def _on_breakaway_load(self, arm: str, msg: JointState) -> None:
+        """Friction-free load torques from the driver's stiction routine: the first after a
+        tare becomes the static reference, each later one a static wrench."""
+        joints = self._latest_joint_state
+        if joints is None or _malformed(msg, "effort") or len(msg.position) != len(msg.name):
+            self._warn("static", f"{arm}_arm/breakaway_load unusable (no joint_states yet or "
+                                 "malformed): ignored")
+            return
+        names = list(joints.name)
+        positions = np.array(joints.position, dtype=float)
+        torques = np.zeros(len(names))
+        index = {n: i for i, n in enumerate(names)}
+        try:
+            for name, q, tau in zip(msg.name, msg.position, msg.effort):
+                positions[index[name]] = q
+                torques[index[name]] = tau
+        except KeyError as exc:
+            self._warn("static", f"{arm}_arm/breakaway_load names unknown joint {exc}")
+            return
+        stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        try:
+            if not self.static_estimator.is_tared(arm):
+                self.static_estimator.tare(arm, names, positions, torques_nm=torques,
+                                           stamp_s=stamp_s)
+                self.get_logger().info(f"{arm} arm: static reference from breakaway loads")
+                return
+            estimate = self.static_estimator.update(stamp_s, names, positions,
+                                                    torques_nm=torques)
+        except ForceEstimatorError as exc:
+            self._warn("static", f"{arm}_arm/breakaway_load rejected: {exc}")
+            return
+        out = WrenchStamped()
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id = self._p["base_frame_id"]
+        f = estimate.force_n[ARMS.index(arm)]
+        out.wrench.force.x, out.wrench.force.y, out.wrench.force.z = f.tolist()
+        self._static_pubs[arm].publish(out)
+        self.get_logger().info(f"{arm} arm static wrench ({f[0]:+.2f}, {f[1]:+.2f}, "
+                               f"{f[2]:+.2f}) N")
 
 
 def main(args=None) -> None:
