@@ -112,7 +112,7 @@ def test_four_newtons_static_measurement_over_dds(sim, probe, estimator):
     probe.subscribe(WrenchStamped, "/right_arm/wrench_static", qos=latched)
     driver = NodeProcess(ROOT / "scripts" / "bin" / "ros2", "run", "ubot5_driver",
                          "motor_interface_node", "--ros-args", "-p", "tare_max_wait_s:=6.0",
-                         "-p", "stiction_ramp_rate_rad_s:=0.01", log_name="force_driver")
+                         log_name="force_driver")
     side = ActionSide(probe, ReduceStiction, "/right_arm/reduce_stiction")
     force = np.array([0.0, 0.0, -4.0])
 
@@ -144,7 +144,7 @@ def test_four_newtons_static_measurement_over_dds(sim, probe, estimator):
             probe.call(ApplyEndpointForce, "/sim/apply_endpoint_force",
                        ApplyEndpointForce.Request(arm="right", enable=False))
         static = np.array([msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z])
-        print(f"static {static} N for {force} N")
+        print(f"STATIC {static} N for {force} N")
         assert msg.header.frame_id == "base_link"
         assert abs(static[2] - force[2]) <= 0.35 * abs(force[2]), static
         assert "static reference from breakaway loads" in estimator.output()

@@ -21,5 +21,6 @@ motor_interface_node:
     # Stiction routine (thesis 3.2: 0.003 rad of motion counts as breakaway).
     stiction_move_threshold_rad: 0.003
     stiction_ramp_rate_rad_s: 0.01
-    stiction_settle_s: 0.3
+    stiction_settle_s: 0.8        # over DDS the lightly damped joints need it: 0.3 s left
+                                  # breakaway currents off by up to ~0.1 A
     stiction_timeout_s: 10.0

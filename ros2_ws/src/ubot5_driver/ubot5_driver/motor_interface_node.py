@@ -213,7 +213,7 @@ class MotorInterfaceNode(Node):
             "stiction_ramp_rate_rad_s": declare("stiction_ramp_rate_rad_s", 0.01,
                                                 "stiction routine: reference ramp rate [rad/s]",
                                                 1e-4, 1.0),
-            "stiction_settle_s": declare("stiction_settle_s", 0.3,
+            "stiction_settle_s": declare("stiction_settle_s", 0.8,
                                          "stiction routine: rest before ramps / after returns "
                                          "[s]", 0.01, 10.0),
             "stiction_timeout_s": declare("stiction_timeout_s", 10.0,
