@@ -63,11 +63,14 @@ def test_self_tares_and_reads_applied_force(sim, probe, estimator):
     error = np.linalg.norm(loaded - applied)
     print(f"idle {idle} N; applied {applied} N, read {loaded} N")
     assert error <= TOLERANCE * FORCE_N, f"read {loaded} N for {applied} N"
-    # input stamps are carried through
-    stamps = {(m.header.stamp.sec, m.header.stamp.nanosec)
+    # input stamps are carried through (the probe itself may miss a few messages)
+    inputs = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
               for m in probe.messages("/motor_currents")}
-    wrench = probe.messages("/right_arm/wrench")[-1]
-    assert (wrench.header.stamp.sec, wrench.header.stamp.nanosec) in stamps
+    outputs = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+               for m in probe.messages("/right_arm/wrench")}
+    overlap = {s for s in outputs if min(inputs) <= s <= max(inputs)}
+    assert len(overlap) > 100
+    assert len(overlap & inputs) >= 0.8 * len(overlap)
 
 
 def test_malformed_currents_never_give_nan(sim, probe, estimator):

@@ -39,6 +39,7 @@ from std_srvs.srv import Trigger
 from ubot5_description.actuators import ActuatorTableError, load_actuator_table
 from ubot5_interfaces.action import ReduceStiction
 from ubot5_interfaces.msg import TareState
+from ubot5_node_support.log_throttle import KeyedThrottle
 
 from ubot5_driver.gain_calibration import GainCalibrationError, default_gains_path, load_gains
 from ubot5_driver.motor_model import MotorModel, MotorModelError
@@ -51,25 +52,6 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 POLL_S = 0.02
-
-
-class _Throttle:
-    """At most one log line per distinct text per interval (rclpy throttles per call site)."""
-
-    def __init__(self, interval_s: float = 2.0):
-        self.interval_s = interval_s
-        self._last: dict[str, float] = {}
-        self._lock = threading.Lock()
-
-    def admit(self, key: str) -> bool:
-        now = time.monotonic()
-        with self._lock:
-            if now - self._last.get(key, -math.inf) < self.interval_s:
-                return False
-            if len(self._last) > 500:
-                self._last.clear()
-            self._last[key] = now
-            return True
 
 
 def _stamp_s(stamp) -> float:
@@ -96,7 +78,7 @@ class _Arm:
 class MotorInterfaceNode(Node):
     def __init__(self):
         super().__init__("motor_interface_node")
-        self._throttle = _Throttle(2.0)
+        self._throttle = KeyedThrottle(2.0)
         self._lock = threading.Lock()
         p = self._declare_parameters()
         self._p = p
@@ -258,8 +240,9 @@ class MotorInterfaceNode(Node):
 
     # Logging ---------------------------------------------------------------------------------
     def _warn(self, text: str) -> None:
-        if self._throttle.admit(text):
-            self.get_logger().warning(text)
+        admitted = self._throttle.admit(text)
+        if admitted is not None:
+            self.get_logger().warning(admitted)
 
     # Sensor input ----------------------------------------------------------------------------
     def _on_joint_states(self, msg: JointState) -> None:

@@ -24,7 +24,6 @@ simulator's /clock).
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from pathlib import Path
@@ -39,6 +38,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from sensor_msgs.msg import JointState
 from ubot5_driver.gain_calibration import default_gains_path
 from ubot5_interfaces.msg import ContactEvent, TareState
+from ubot5_node_support.log_throttle import KeyedThrottle
 
 from ubot5_force.arm_model import ARMS
 from ubot5_force.contact_detector import ContactDetector, ContactDetectorError
@@ -109,7 +109,7 @@ class ForceEstimatorNode(Node):
         self._need_velocity = p["use_momentum_observer"] and p["method"] == "project"
         self._pending = {"joint_states": {}, "motor_currents": {}}
         self._newest_ns = -1
-        self._last_warn: dict[str, float] = {}
+        self._throttle = KeyedThrottle(_WARN_PERIOD_S)
         self._failing = False
         self._tare_source = ["none", "none"]
         self.samples = 0
@@ -242,10 +242,9 @@ class ForceEstimatorNode(Node):
 
     # -- warnings --------------------------------------------------------------------------
     def _warn(self, key: str, text: str) -> None:
-        now = time.monotonic()
-        if now - self._last_warn.get(key, -math.inf) >= _WARN_PERIOD_S:
-            self._last_warn[key] = now
-            self.get_logger().warning(text)
+        admitted = self._throttle.admit(key, text)
+        if admitted is not None:
+            self.get_logger().warning(admitted)
 
     def _reject(self, key: str, text: str) -> None:
         self.rejected += 1
@@ -328,9 +327,7 @@ class ForceEstimatorNode(Node):
             return
         if self._failing:
             self._failing = False
-            now = time.monotonic()
-            if now - self._last_warn.get("recovered", -math.inf) >= _WARN_PERIOD_S:
-                self._last_warn["recovered"] = now
+            if self._throttle.admit("recovered") is not None:
                 self.get_logger().info("good input again: publishing wrenches")
         self.samples += 1
         for arm in est.tared_now:

@@ -1,7 +1,6 @@
 import math
 
 import pytest
-from ubot5_sim.log_throttle import KeyedThrottle
 from ubot5_sim.maze_file import load_maze_segments
 from ubot5_sim.odometry import DiffDriveOdometry
 from ubot5_sim.pacing import RealTimePacer
@@ -55,16 +54,6 @@ def test_pacer_sleeps_to_the_real_time_factor_and_does_not_burst():
     fast = RealTimePacer(0.0, clock=clock, sleep=clock.sleep)
     fast.wait(100.0)
     assert len(clock.slept) == 2
-
-
-def test_keyed_throttle_per_message():
-    clock = FakeClock()
-    throttle = KeyedThrottle(interval_s=2.0, clock=clock)
-    assert throttle.admit("a") == "a"
-    assert throttle.admit("a") is None
-    assert throttle.admit("b") == "b"
-    clock.now = 2.5
-    assert throttle.admit("a") == "a (repeated 1 more times)"
 
 
 def test_maze_file(tmp_path):

@@ -30,8 +30,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from ubot5_interfaces.srv import ApplyEndpointForce, RemoveObjects, SpawnBucket, SpawnWalls
+from ubot5_node_support.log_throttle import KeyedThrottle
 
-from ubot5_sim.log_throttle import KeyedThrottle
 from ubot5_sim.maze_file import load_maze_segments
 from ubot5_sim.pacing import RealTimeFactorReport, RealTimePacer
 from ubot5_sim.pybullet_world import WallSegment, WorldError
