@@ -9,6 +9,7 @@ import rclpy
 import yaml
 from ament_index_python.packages import get_package_share_directory
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -96,6 +97,9 @@ def main(args=None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise  # a real failure, not Ctrl-C shutting the context down under spin()
     finally:
         if node is not None:
             node.destroy_node()
