@@ -3,10 +3,12 @@
 <package format="3">
   <name>ubot5_node_support</name>
   <version>0.1.0</version>
-  <description>Small pieces the uBot-5 nodes share (per-message log throttling).</description>
+  <description>Small pieces the uBot-5 nodes share (log throttling, described parameters).</description>
   <maintainer email="maintainers@ubot5-ros.dev">uBot-5 ROS maintainers</maintainer>
   <license>Apache-2.0</license>
 
+
+  <exec_depend>rcl_interfaces</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -17,7 +17,7 @@ setup(
     zip_safe=True,
     maintainer="uBot-5 ROS maintainers",
     maintainer_email="maintainers@ubot5-ros.dev",
-    description="Small pieces the uBot-5 nodes share (per-message log throttling).",
+    description="Small pieces the uBot-5 nodes share (log throttling, described parameters).",
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={

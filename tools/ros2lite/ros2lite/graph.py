@@ -8,6 +8,8 @@ import time
 
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
+from ros2lite.ros_session import RosSession
+
 DEFAULT_SPIN_TIME = 0.5
 QUIET_TIME = 0.3
 MAX_EXTRA_WAIT = 3.0
@@ -137,3 +139,27 @@ def derive_actions(topic_names_and_types, service_names_and_types):
 def get_actions(node):
     return derive_actions(node.get_topic_names_and_types(), node.get_service_names_and_types())
 
+
+
+def print_entity_types(lookup_types, spin_time=DEFAULT_SPIN_TIME):
+    """`ros2 topic|service type NAME`: print the types `lookup_types(node)` finds; exit code."""
+    with RosSession() as ros:
+        types = wait_for_entity(ros, lambda: lookup_types(ros.node), spin_time)
+    for type_name in types:
+        print(type_name)
+    return 0 if types else 1
+
+
+def print_entities_of_type(list_names_and_types, wanted_type, include_hidden, count_only,
+                           spin_time=DEFAULT_SPIN_TIME):
+    """`ros2 topic|service find TYPE`: print the names (or their count) of that type."""
+    with RosSession() as ros:
+        settle_discovery(ros, spin_time)
+        entities = filter_hidden(list_names_and_types(ros.node), include_hidden)
+    names = [name for name, types in entities if wanted_type in types]
+    if count_only:
+        print(len(names))
+    else:
+        for name in names:
+            print(name)
+    return 0

@@ -14,6 +14,7 @@ Actions     {arm}_arm/reduce_stiction (ubot5_interfaces/action/ReduceStiction)
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 import time
@@ -22,7 +23,6 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
@@ -40,6 +40,7 @@ from ubot5_description.actuators import ActuatorTableError, load_actuator_table
 from ubot5_interfaces.action import ReduceStiction
 from ubot5_interfaces.msg import TareState
 from ubot5_node_support.log_throttle import KeyedThrottle
+from ubot5_node_support.parameters import declare_described
 
 from ubot5_driver.gain_calibration import GainCalibrationError, default_gains_path, load_gains
 from ubot5_driver.motor_model import MotorModel, MotorModelError
@@ -151,12 +152,7 @@ class MotorInterfaceNode(Node):
 
     # Parameters ------------------------------------------------------------------------------
     def _declare_parameters(self) -> dict:
-        def declare(name, default, description, low=None, high=None):
-            descriptor = ParameterDescriptor(description=description)
-            if low is not None:
-                descriptor.floating_point_range = [FloatingPointRange(from_value=low,
-                                                                      to_value=high)]
-            return self.declare_parameter(name, default, descriptor).value
+        declare = functools.partial(declare_described, self)
 
         p = {
             "arms": list(declare("arms", ["left", "right"], "arms served: left and/or right")),

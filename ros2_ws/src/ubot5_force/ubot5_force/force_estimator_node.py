@@ -24,6 +24,7 @@ simulator's /clock).
 
 from __future__ import annotations
 
+import functools
 import sys
 import time
 from pathlib import Path
@@ -31,7 +32,6 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from geometry_msgs.msg import WrenchStamped
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -39,6 +39,7 @@ from sensor_msgs.msg import JointState
 from ubot5_driver.gain_calibration import default_gains_path
 from ubot5_interfaces.msg import ContactEvent, TareState
 from ubot5_node_support.log_throttle import KeyedThrottle
+from ubot5_node_support.parameters import ParameterRangeError, declare_described
 
 from ubot5_force.arm_model import ARMS
 from ubot5_force.contact_detector import ContactDetector, ContactDetectorError
@@ -156,15 +157,7 @@ class ForceEstimatorNode(Node):
 
     # -- parameters ------------------------------------------------------------------------
     def _declare_parameters(self) -> dict:
-        def declare(name, default, description, low=None, high=None):
-            descriptor = ParameterDescriptor(description=description, read_only=True)
-            if low is not None:
-                descriptor.floating_point_range = [FloatingPointRange(from_value=low,
-                                                                      to_value=high)]
-            value = self.declare_parameter(name, default, descriptor).value
-            if low is not None and not (low <= value <= high):  # ranges are not enforced
-                raise ParameterValueError(f"{name} = {value} outside [{low}, {high}]")
-            return value
+        declare = functools.partial(declare_described, self, read_only=True)
 
         p = {
             "method": declare("method", "project",
@@ -445,7 +438,7 @@ def main(args=None) -> None:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
-    except ParameterValueError as exc:
+    except (ParameterValueError, ParameterRangeError) as exc:
         print(f"force_estimator_node: invalid parameter: {exc}", file=sys.stderr)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -13,6 +13,7 @@ Topics (names relative, so namespaces and remapping work):
 
 from __future__ import annotations
 
+import functools
 import threading
 from array import array
 
@@ -21,7 +22,6 @@ import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist, WrenchStamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -31,6 +31,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from ubot5_interfaces.srv import ApplyEndpointForce, RemoveObjects, SpawnBucket, SpawnWalls
 from ubot5_node_support.log_throttle import KeyedThrottle
+from ubot5_node_support.parameters import declare_described
 
 from ubot5_sim.maze_file import load_maze_segments
 from ubot5_sim.pacing import RealTimeFactorReport, RealTimePacer
@@ -99,12 +100,7 @@ class SimNode(Node):
             f"real-time factor {p['real_time_factor']:g}; {len(self._names)} joints")
 
     def _declare_parameters(self) -> dict:
-        def declare(name, default, description, low=None, high=None):
-            descriptor = ParameterDescriptor(description=description)
-            if low is not None:
-                descriptor.floating_point_range = [FloatingPointRange(from_value=low,
-                                                                      to_value=high)]
-            return self.declare_parameter(name, default, descriptor).value
+        declare = functools.partial(declare_described, self)
 
         p = {
             "mode": declare("mode", "stand", "stand: base held fixed (thesis grasp set-up)"),

@@ -6,9 +6,10 @@ from ros2lite.graph import (
     absolute_name,
     add_spin_time_argument,
     filter_hidden,
+    print_entities_of_type,
+    print_entity_types,
     service_types,
     settle_discovery,
-    wait_for_entity,
 )
 from ros2lite.interface_types import get_service_class
 from ros2lite.message_yaml import message_from_yaml
@@ -70,25 +71,13 @@ def list_services(args):
 
 def service_type(args):
     name = absolute_name(args.service_name)
-    with RosSession() as ros:
-        types = wait_for_entity(ros, lambda: service_types(ros.node, name), args.spin_time)
-    for type_name in types:
-        print(type_name)
-    return 0 if types else 1
+    return print_entity_types(lambda node: service_types(node, name), args.spin_time)
 
 
 def find_services(args):
-    with RosSession() as ros:
-        settle_discovery(ros, args.spin_time)
-        services = filter_hidden(
-            ros.node.get_service_names_and_types(), args.include_hidden_services)
-    names = [name for name, types in services if args.service_type in types]
-    if args.count_services:
-        print(len(names))
-    else:
-        for name in names:
-            print(name)
-    return 0
+    return print_entities_of_type(lambda node: node.get_service_names_and_types(),
+                                  args.service_type, args.include_hidden_services,
+                                  args.count_services, args.spin_time)
 
 
 def call(args):

@@ -7,6 +7,8 @@ from ros2lite.graph import (
     absolute_name,
     add_spin_time_argument,
     filter_hidden,
+    print_entities_of_type,
+    print_entity_types,
     settle_discovery,
     topic_types,
     wait_for_entity,
@@ -206,25 +208,13 @@ def topic_info(args):
 
 def topic_type(args):
     topic_name = absolute_name(args.topic_name)
-    with RosSession() as ros:
-        types = wait_for_entity(ros, lambda: topic_types(ros.node, topic_name), args.spin_time)
-    for type_name in types:
-        print(type_name)
-    return 0 if types else 1
+    return print_entity_types(lambda node: topic_types(node, topic_name), args.spin_time)
 
 
 def find_topics(args):
-    wanted = args.topic_type
-    with RosSession() as ros:
-        settle_discovery(ros, args.spin_time)
-        topics = filter_hidden(ros.node.get_topic_names_and_types(), args.include_hidden_topics)
-    names = [name for name, types in topics if wanted in types]
-    if args.count_topics:
-        print(len(names))
-    else:
-        for name in names:
-            print(name)
-    return 0
+    return print_entities_of_type(lambda node: node.get_topic_names_and_types(),
+                                  args.topic_type, args.include_hidden_topics,
+                                  args.count_topics, args.spin_time)
 
 
 def _wait_for_topic_type(ros, topic_name):
