@@ -23,6 +23,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -338,6 +339,11 @@ def main(args=None) -> None:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (ValueError, InvalidParameterValueException, OSError) as exc:
+        if node is None:
+            rclpy.logging.get_logger("sim_node").fatal(f"cannot start: {exc}")
+            raise SystemExit(1) from exc
+        raise
     finally:
         if node is not None:
             node.shutdown()
