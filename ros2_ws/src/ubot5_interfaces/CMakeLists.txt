@@ -9,12 +9,20 @@ find_package(std_msgs REQUIRED)
 find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/ComplianceState.msg"
   "msg/ContactEvent.msg"
+  "msg/NavigatorStatus.msg"
   "msg/TareState.msg"
+  "action/ApplyForceProfile.action"
+  "action/Grasp.action"
   "action/ReduceStiction.action"
   "srv/ApplyEndpointForce.srv"
+  "srv/ConfigureGrid.srv"
   "srv/GetSensingPosture.srv"
   "srv/RemoveObjects.srv"
+  "srv/SetControlMode.srv"
+  "srv/SetGoals.srv"
+  "srv/SetStart.srv"
   "srv/SpawnBucket.srv"
   "srv/SpawnWalls.srv"
   DEPENDENCIES action_msgs builtin_interfaces geometry_msgs std_msgs
