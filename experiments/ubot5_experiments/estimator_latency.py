@@ -14,7 +14,11 @@ dropped: input pairs (stamps seen on both inputs) in the measuring window withou
 
 from __future__ import annotations
 
+import argparse
+import os
+import shutil
 import statistics
+import subprocess
 import threading
 import time
 
@@ -53,10 +57,11 @@ def _core_update_us(samples: int) -> tuple[float, float]:
 
 
 class _Recorder:
-    def __init__(self, env: dict):
+    def __init__(self, env: dict, realtime: bool = False):
+        self._realtime = realtime
+        self._stopping = False
         import rclpy
         from geometry_msgs.msg import WrenchStamped
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from rclpy.qos import qos_profile_sensor_data
         from sensor_msgs.msg import JointState
@@ -64,7 +69,9 @@ class _Recorder:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=int(env["ROS_DOMAIN_ID"]))
         self.node = Node("estimator_latency_probe", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        from ubot5_node_support.executors import sensor_stream_executor
+
+        self.executor = sensor_stream_executor("events", context=self.context)
         self.executor.add_node(self.node)
         self.recording = False
         self.received = {"js": {}, "mc": {}, "wr": {}}
@@ -87,7 +94,9 @@ class _Recorder:
         return callback
 
     def _spin(self):
-        while self.context.ok():
+        if self._realtime:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(50))
+        while self.context.ok() and not self._stopping:
             try:
                 self.executor.spin_once(timeout_sec=0.05)
             except Exception:
@@ -96,32 +105,46 @@ class _Recorder:
     def close(self):
         import rclpy
 
+        self._stopping = True  # the spin thread must be out of the executor before teardown
+        self._thread.join(timeout=2.0)
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
-        self._thread.join(timeout=2.0)
+
+
+def _realtime_prefix(realtime: bool) -> list[str]:
+    """`chrt -f 50` (SCHED_FIFO) for a process, as a robot's control nodes would run."""
+    if not realtime:
+        return []
+    chrt = shutil.which("chrt")
+    if chrt is None or subprocess.run([chrt, "-f", "50", "true"]).returncode != 0:
+        raise RuntimeError("--realtime needs chrt and permission for SCHED_FIFO")
+    return [chrt, "-f", "50"]
 
 
 def _dds_run(rate_hz: float, seconds: float, options: ExperimentOptions,
-             progress: Progress) -> dict:
+             progress: Progress, executor: str = "events", realtime: bool = False) -> dict:
     env = isolated_ros_env()
     logs = options.plots_dir
-    label = f"{rate_hz:.0f}Hz"
-    sim = Background([str(ROOT / "scripts" / "sim.sh"), "-p", f"seed:={options.seed}",
-                      "-p", "real_time_factor:=1.0", "-p", f"publish_rate_hz:={rate_hz}"],
+    label = f"{rate_hz:.0f}Hz_{executor}{'_rt' if realtime else ''}"
+    prefix = _realtime_prefix(realtime)
+    sim = Background(prefix + [str(ROOT / "scripts" / "sim.sh"), "-p", f"seed:={options.seed}",
+                               "-p", "real_time_factor:=1.0",
+                               "-p", f"publish_rate_hz:={rate_hz}"],
                      logs / f"{label}_sim.log", env)
     node = None
     recorder = None
     try:
         if not sim.wait_for_output("uBot-5 simulator up", 30.0):
             raise RuntimeError(f"simulator did not start:\n{sim.output()}")
-        node = Background([str(ROOT / "scripts" / "bin" / "ros2"), "run", "ubot5_force",
-                           "force_estimator_node", "--ros-args", "-p",
-                           f"stats_period_s:={max(2.0, seconds / 2 - 1)}"],
+        node = Background(prefix + [str(ROOT / "scripts" / "bin" / "ros2"), "run", "ubot5_force",
+                                    "force_estimator_node", "--ros-args",
+                                    "-p", f"stats_period_s:={max(2.0, seconds / 2 - 1)}",
+                                    "-p", f"executor:={executor}"],
                           logs / f"{label}_estimator.log", env)
         if not node.wait_for_output("tared on the first good sample", 30.0):
             raise RuntimeError(f"estimator did not start:\n{node.output()}")
-        recorder = _Recorder(env)
+        recorder = _Recorder(env, realtime)
         time.sleep(2.0)  # discovery, warm-up
         recorder.recording = True
         start = time.monotonic()
@@ -169,17 +192,29 @@ def _last_stat(log: str, which: str) -> float:
 def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     options.plots_dir.mkdir(parents=True, exist_ok=True)
     seconds = 10.0 if options.quick else 60.0
+    parser = argparse.ArgumentParser(prog=f"experiment {NAME}")
+    parser.add_argument("--realtime", action="store_true",
+                        help="also run simulator, estimator and probe under SCHED_FIFO "
+                             "(chrt -f 50), as a robot's control computer would")
+    extra = parser.parse_args(list(options.extra))
     moving_us, static_us = _core_update_us(2000 if options.quick else 20000)
     progress.log(f"core update: {moving_us:.1f} us (moving), {static_us:.1f} us (static)")
-    r500 = _dds_run(500.0, seconds, options, progress)
-    r1k = _dds_run(1000.0, seconds, options, progress)
+    cases = [("500 Hz", "", 500.0, "events", False), ("1 kHz", "_1khz", 1000.0, "events", False),
+             ("500 Hz, SingleThreadedExecutor", "_single", 500.0, "single", False)]
+    if extra.realtime:
+        cases += [("500 Hz, SCHED_FIFO", "_rt", 500.0, "events", True),
+                  ("1 kHz, SCHED_FIFO", "_1khz_rt", 1000.0, "events", True)]
     metrics = {"update_us_median": moving_us, "update_us_median_static": static_us,
-               "duration_s": seconds}
-    metrics.update(r500)
-    metrics.update({f"{k}_1khz": v for k, v in r1k.items()})
+               "duration_s": seconds, "load_average_1min_at_start": os.getloadavg()[0]}
+    results = []
+    for label, suffix, rate, executor, realtime in cases:
+        r = _dds_run(rate, seconds, options, progress, executor, realtime)
+        results.append((label, r))
+        metrics.update({f"{k}{suffix}": v for k, v in r.items()})
     rows = [("core update, both arms, encoders moving [us]", f"{moving_us:.1f}", "<= 50"),
             ("core update, both arms, encoders static [us]", f"{static_us:.1f}", "-")]
-    for label, r, target in (("500 Hz", r500, "<= 2 ms p99, 0 dropped"), ("1 kHz", r1k, "-")):
+    for label, r in results:
+        target = "<= 2 ms p99, 0 dropped" if label == "500 Hz" else "-"
         rows.append((f"{label}: latency p50 / p99 / max [ms]",
                      f"{r['latency_ms_p50']:.3f} / {r['latency_ms_p99']:.3f} / "
                      f"{r['latency_ms_max']:.2f}", target))
@@ -189,6 +224,9 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         rows.append((f"{label}: wrench rate [Hz], dropped / pairs",
                      f"{r['rate_hz']:.1f}, {r['dropped']} / {r['pairs']}", "-"))
     notes = ["latency = wrench receive - later input receive (same stamp), in one probe "
-             "process: node processing + one DDS hop; sim at real_time_factor 1."]
+             "process: node processing + one DDS hop; sim at real_time_factor 1; estimator "
+             "with rclpy's EventsExecutor unless the case says otherwise.",
+             f"1-minute load average at the start: {metrics['load_average_1min_at_start']:.2f} "
+             f"on {os.cpu_count()} cores (other processes' load shows in the tails)."]
     return ExperimentResult(metrics=metrics, table_header=("measure", "value", "target"),
                             table_rows=rows, artifacts=[options.plots_dir], notes=notes)

@@ -18,3 +18,4 @@ force_estimator_node:
     gains_file: ""               # "" = ubot5_driver's config/joint_torque_gains.yaml if installed
     stats_period_s: 10.0         # log processing-time statistics this often [s]; 0 = never
     base_frame_id: base_link
+    executor: events             # events (EventsExecutor, low latency) | single

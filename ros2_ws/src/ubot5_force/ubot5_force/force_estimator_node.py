@@ -11,9 +11,10 @@ Topics (relative names, so namespaces and remapping work):
   out  contact_events          ubot5_interfaces/ContactEvent (reliable)
 
 Until an arm's tare_state arrives, the node tares the arm on its first good sample (and logs
-it). Each pair is processed in the subscription callback that completes it (one thread,
-SingleThreadedExecutor). Malformed, non-finite, mismatched or stale inputs produce no wrench:
-a throttled warning, and processing resumes with the next good pair.
+it). Each pair is processed in the subscription callback that completes it (one thread;
+rclpy's EventsExecutor by default, parameter `executor`). Malformed, non-finite, mismatched
+or stale inputs produce no wrench: a throttled warning, and processing resumes with the next
+good pair.
 
 Input age (`age_reference`): "inputs" (default; works at any real-time factor): a pair is
 stale when its first half waited longer than `max_input_age_s` (wall time) for the second, or
@@ -32,12 +33,13 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from geometry_msgs.msg import WrenchStamped
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from ubot5_driver.gain_calibration import default_gains_path
 from ubot5_interfaces.msg import ContactEvent, TareState
+from ubot5_node_support.executors import freeze_startup_objects, sensor_stream_executor, spin
 from ubot5_node_support.log_throttle import KeyedThrottle
 from ubot5_node_support.parameters import ParameterRangeError, declare_described
 
@@ -55,6 +57,7 @@ TARE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 EVENT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 AGE_REFERENCES = ("inputs", "clock")
+EXECUTORS = ("events", "single")
 _PENDING_MAX = 16
 _WARN_PERIOD_S = 2.0
 
@@ -208,7 +211,12 @@ class ForceEstimatorNode(Node):
                                       "0 = never", 0.0, 3600.0),
             "base_frame_id": declare("base_frame_id", "base_link",
                                      "frame of the wrenches and contact events (REP 105)"),
+            "executor": declare("executor", "events",
+                                "events (rclpy's EventsExecutor: low latency) or single "
+                                "(SingleThreadedExecutor)", read_only=True),
         }
+        if p["executor"] not in EXECUTORS:
+            raise ParameterValueError(f"executor must be one of {EXECUTORS}")
         if p["method"] not in METHODS:
             raise ParameterValueError(f"method must be one of {METHODS}, not '{p['method']}'")
         if p["age_reference"] not in AGE_REFERENCES:
@@ -435,9 +443,10 @@ def main(args=None) -> None:
     code = 0
     try:
         node = ForceEstimatorNode()
-        executor = SingleThreadedExecutor()
+        executor = sensor_stream_executor(node.get_parameter("executor").value)
         executor.add_node(node)
-        executor.spin()
+        freeze_startup_objects()
+        spin(executor)
     except (ParameterValueError, ParameterRangeError) as exc:
         print(f"force_estimator_node: invalid parameter: {exc}", file=sys.stderr)
         code = 2
