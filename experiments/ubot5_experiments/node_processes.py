@@ -20,6 +20,17 @@ def isolated_ros_env(domain_id: int | None = None) -> dict:
     return env
 
 
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM when the experiment process dies, even by a crash
+    (Linux prctl PR_SET_PDEATHSIG; it survives the exec of scripts that exec their node)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
 class Background:
     """A command in its own process group, output to a log file."""
 
@@ -28,7 +39,8 @@ class Background:
         self.log_path = log_path
         self._log = open(log_path, "w")
         self.process = subprocess.Popen(command, cwd=ROOT, env=env, stdout=self._log,
-                                        stderr=subprocess.STDOUT, start_new_session=True)
+                                        stderr=subprocess.STDOUT, start_new_session=True,
+                                        preexec_fn=_die_with_parent)
 
     def output(self) -> str:
         self._log.flush()
