@@ -39,6 +39,20 @@ UPPER_ARM_MASS_KG = 0.60
 FOREARM_MASS_KG = 0.30
 END_EFFECTOR_MASS_KG = 0.12
 RUBBER_LATERAL_FRICTION = 1.0
+WHEEL_LATERAL_FRICTION = 0.9  # rubber tyre on a floor
+# The wheels' collision cylinder is the tyre's crown, a narrow band at the wheel's mid-plane:
+# PyBullet puts a flat cylinder's floor contact on one of its rims, which would move the
+# contact across the tyre width (and the track width by +-9 %) as the wheel rolls.
+WHEEL_CROWN_WIDTH_M = 0.004
+# Skid spheres in front of and behind the axle: in the simulator's "drive" mode they touch the
+# floor (with the wheels) so the base cannot pitch over; "balance" mode disables their
+# collisions. Nearly frictionless, so the base turns and rolls freely on them. They touch the
+# floor when the base is level; the simulator gives them a sprung contact (the caster
+# suspension), so the wheels keep their load when the base rocks.
+CASTER_RADIUS_M = 0.03
+CASTER_OFFSET_X_M = 0.07  # the spheres end where the wheels do: the body front stays put
+CASTER_MASS_KG = 0.05
+CASTER_LATERAL_FRICTION = 0.01
 
 ARM_JOINT_LIMITS_RAD = {
     "tilt": (-math.pi / 2, math.pi),
@@ -106,6 +120,12 @@ def _joint(name, kind, parent, child, xyz=(0, 0, 0), rpy=(0, 0, 0), axis=None, l
     return f'  <joint name="{name}" type="{kind}">\n{body}  </joint>\n'
 
 
+def _contact(lateral_friction, rolling=0.001):
+    return ('    <contact>\n'
+            f'      <lateral_friction value="{lateral_friction:.6g}"/>\n'
+            f'      <rolling_friction value="{rolling:.6g}"/>\n    </contact>\n')
+
+
 def _box(size):
     return f'<box size="{_f(size)}"/>'
 
@@ -140,8 +160,18 @@ def _base():
                      _inertial(WHEEL_MASS_KG, _cylinder_inertia_z(WHEEL_MASS_KG, WHEEL_RADIUS_M,
                                                                   WHEEL_WIDTH_M),
                                rpy=(math.pi / 2, 0, 0)),
-                     _both(_cylinder(WHEEL_RADIUS_M, WHEEL_WIDTH_M), rpy=(math.pi / 2, 0, 0),
-                           material="rubber"))
+                     (_shape("visual", _cylinder(WHEEL_RADIUS_M, WHEEL_WIDTH_M),
+                             rpy=(math.pi / 2, 0, 0), material="rubber"),
+                      _shape("collision", _cylinder(WHEEL_RADIUS_M, WHEEL_CROWN_WIDTH_M),
+                             rpy=(math.pi / 2, 0, 0))),
+                     extra=_contact(WHEEL_LATERAL_FRICTION))
+    for name, sign in (("front", 1), ("rear", -1)):
+        out += _joint(f"{name}_caster_joint", "fixed", "base_link", f"{name}_caster_link",
+                      xyz=(sign * CASTER_OFFSET_X_M, 0, CASTER_RADIUS_M - WHEEL_RADIUS_M))
+        out += _link(f"{name}_caster_link",
+                     _inertial(CASTER_MASS_KG, _sphere_inertia(CASTER_MASS_KG, CASTER_RADIUS_M)),
+                     _both(_sphere(CASTER_RADIUS_M), material="grey"),
+                     extra=_contact(CASTER_LATERAL_FRICTION, rolling=0.0))
     out += _joint("trunk_joint", "revolute", "base_link", "trunk_link",
                   xyz=(0, 0, TRUNK_JOINT_HEIGHT_M), axis=(0, 0, 1),
                   limit=(-math.pi / 2, math.pi / 2, 10.0, 2.0))
@@ -197,9 +227,7 @@ def _arm(side, sign):
                  _inertial(END_EFFECTOR_MASS_KG, _sphere_inertia(END_EFFECTOR_MASS_KG,
                                                                  END_EFFECTOR_RADIUS_M)),
                  _both(_sphere(END_EFFECTOR_RADIUS_M), material="rubber"),
-                 extra=('    <contact>\n'
-                        f'      <lateral_friction value="{RUBBER_LATERAL_FRICTION}"/>\n'
-                        '      <rolling_friction value="0.001"/>\n    </contact>\n'))
+                 extra=_contact(RUBBER_LATERAL_FRICTION))
     return out
 
 

@@ -52,8 +52,12 @@
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="1.5708 0 0"/>
-      <geometry><cylinder radius="0.1" length="0.035"/></geometry>
+      <geometry><cylinder radius="0.1" length="0.004"/></geometry>
     </collision>
+    <contact>
+      <lateral_friction value="0.9"/>
+      <rolling_friction value="0.001"/>
+    </contact>
   </link>
   <joint name="right_wheel_joint" type="continuous">
     <parent link="base_link"/>
@@ -75,8 +79,62 @@
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="1.5708 0 0"/>
-      <geometry><cylinder radius="0.1" length="0.035"/></geometry>
+      <geometry><cylinder radius="0.1" length="0.004"/></geometry>
     </collision>
+    <contact>
+      <lateral_friction value="0.9"/>
+      <rolling_friction value="0.001"/>
+    </contact>
+  </link>
+  <joint name="front_caster_joint" type="fixed">
+    <parent link="base_link"/>
+    <child link="front_caster_link"/>
+    <origin xyz="0.07 0 -0.07" rpy="0 0 0"/>
+  </joint>
+  <link name="front_caster_link">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="0.05"/>
+      <inertia ixx="1.8e-05" ixy="0" ixz="0" iyy="1.8e-05" iyz="0" izz="1.8e-05"/>
+    </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.03"/></geometry>
+      <material name="grey"/>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.03"/></geometry>
+    </collision>
+    <contact>
+      <lateral_friction value="0.01"/>
+      <rolling_friction value="0"/>
+    </contact>
+  </link>
+  <joint name="rear_caster_joint" type="fixed">
+    <parent link="base_link"/>
+    <child link="rear_caster_link"/>
+    <origin xyz="-0.07 0 -0.07" rpy="0 0 0"/>
+  </joint>
+  <link name="rear_caster_link">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="0.05"/>
+      <inertia ixx="1.8e-05" ixy="0" ixz="0" iyy="1.8e-05" iyz="0" izz="1.8e-05"/>
+    </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.03"/></geometry>
+      <material name="grey"/>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.03"/></geometry>
+    </collision>
+    <contact>
+      <lateral_friction value="0.01"/>
+      <rolling_friction value="0"/>
+    </contact>
   </link>
   <joint name="trunk_joint" type="revolute">
     <parent link="base_link"/>
@@ -206,7 +264,7 @@
       <geometry><sphere radius="0.04"/></geometry>
     </collision>
     <contact>
-      <lateral_friction value="1.0"/>
+      <lateral_friction value="1"/>
       <rolling_friction value="0.001"/>
     </contact>
   </link>
@@ -315,7 +373,7 @@
       <geometry><sphere radius="0.04"/></geometry>
     </collision>
     <contact>
-      <lateral_friction value="1.0"/>
+      <lateral_friction value="1"/>
       <rolling_friction value="0.001"/>
     </contact>
   </link>

@@ -18,6 +18,11 @@
 # on joint friction; adding the motors' reflected rotor inertia to the model would allow larger
 # kd.
 #
+# Wheels: the velocity PI is tuned for the robot on its wheels (drive mode), where each wheel
+# carries about half the robot's mass, m r^2 / 2 = 0.09 kg m^2 at the wheel: kp gives a
+# ~80 ms time constant and ki a nearly critically damped loop; the free wheels of the stand
+# (0.004 kg m^2) are overdamped with these gains.
+#
 # Current limits: the H-bridge's 3 A continuous (hbridge_continuous_current_a, also applied
 # on top of these) for the wheels and tilt (tilt motor rated 5 A); 2.8 A, twice the 1.4 A
 # continuous rating, for the trunk, pan, twist and elbow motors, as a short-term peak. Thermal
@@ -27,8 +32,8 @@ kinds:
   wheel:
     position_kp_a_per_rad: 10.0
     position_kd_a_s_per_rad: 0.3
-    velocity_kp_a_s_per_rad: 0.3
-    velocity_ki_a_per_rad: 3.0
+    velocity_kp_a_s_per_rad: 3.0
+    velocity_ki_a_per_rad: 10.0
     current_limit_a: 3.0
   trunk:
     position_kp_a_per_rad: 100.0

@@ -1,7 +1,7 @@
 # Parameters of ubot5_sim's sim_node (ros2 run ubot5_sim sim_node --ros-args --params-file ...).
 sim_node:
   ros__parameters:
-    mode: stand                  # stand: base held fixed (balancing comes in a later issue)
+    mode: stand                  # stand: base held fixed; drive: on wheels + casters; balance
     seed: 0                      # draws this robot's hardware errors (gain errors, friction)
     physics_rate_hz: 2000.0      # physics and on-board servo rate [Hz]
     publish_rate_hz: 500.0       # /joint_states, /motor_currents, /odom, /clock [Hz]

@@ -15,7 +15,14 @@ import pybullet
 import pybullet_data
 
 END_EFFECTOR_LINKS = {"left": "left_end_effector", "right": "right_end_effector"}
+CASTER_LINKS = ("front_caster_link", "rear_caster_link")
 STAND_CLEARANCE_M = 0.01  # wheels this far above the floor when held in the stand
+# The casters' suspension: a sprung, damped floor contact [N/m], [N s/m]. With the casters
+# 0.07 m from the axle the base pitches by ~1 degree when the wheel motors accelerate it at
+# full current, and the pitch mode is about critically damped.
+CASTER_CONTACT_STIFFNESS_N_M = 120000.0
+CASTER_CONTACT_DAMPING_N_S_M = 6000.0
+MODES = ("stand", "drive", "balance")
 
 
 class WorldError(ValueError):
@@ -36,11 +43,14 @@ class PyBulletWorld:
     """A headless PyBullet world holding one uBot-5.
 
     `mode` "stand": the base is held fixed (the thesis's grasp experiments), wheels free.
+    "drive": the base is free on its wheels on the floor; the skid spheres (casters) in front of
+    and behind the axle touch the floor too, so it cannot pitch over. "balance": the base free
+    on its two wheels; the casters touch the floor only until `retract_casters()`.
     """
 
     def __init__(self, urdf_path: Path, time_step_s: float, mode: str = "stand"):
-        if mode != "stand":
-            raise WorldError(f"unknown simulator mode '{mode}' (available: stand)")
+        if mode not in MODES:
+            raise WorldError(f"unknown simulator mode '{mode}' (available: {', '.join(MODES)})")
         self.time_step_s = time_step_s
         self.mode = mode
         self._client = pybullet.connect(pybullet.DIRECT)
@@ -60,12 +70,20 @@ class PyBulletWorld:
         p.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.floor_id = p.loadURDF("plane.urdf")
         wheel_radius = self._wheel_radius_from_urdf()
-        self.base_height_m = wheel_radius + STAND_CLEARANCE_M
+        fixed = self.mode == "stand"
+        self.base_height_m = wheel_radius + (STAND_CLEARANCE_M if fixed else 0.0)
         self.robot_id = p.loadURDF(str(self._urdf_path),
                                    basePosition=(0.0, 0.0, self.base_height_m),
-                                   useFixedBase=True,
-                                   flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+                                   useFixedBase=fixed,
+                                   flags=pybullet.URDF_USE_INERTIA_FROM_FILE
+                                   | pybullet.URDF_USE_IMPLICIT_CYLINDER)
         self._index_joints()
+        self.casters_down = True
+        # PyBullet's base pose is the base link's centre of mass; base_link lies below it.
+        inertial_position, inertial_orientation = p.getDynamicsInfo(self.robot_id, -1)[3:5]
+        if np.max(np.abs(np.array(inertial_orientation) - (0.0, 0.0, 0.0, 1.0))) > 1e-9:
+            raise WorldError("base_link's inertial frame must not be rotated")
+        self._base_com_offset_m = np.array(inertial_position)
         # Disable PyBullet's default velocity motors; friction motors are set every step.
         p.setJointMotorControlArray(self.robot_id, self.joint_indices, pybullet.VELOCITY_CONTROL,
                                     targetVelocities=[0.0] * self.num_joints,
@@ -73,6 +91,10 @@ class PyBulletWorld:
         for link in range(-1, p.getNumJoints(self.robot_id)):
             p.changeDynamics(self.robot_id, link, linearDamping=0.0, angularDamping=0.0,
                              jointDamping=0.0)
+        for name in CASTER_LINKS:
+            p.changeDynamics(self.robot_id, self.link_index[name],
+                             contactStiffness=CASTER_CONTACT_STIFFNESS_N_M,
+                             contactDamping=CASTER_CONTACT_DAMPING_N_S_M)
         self._objects.clear()
 
     def _wheel_radius_from_urdf(self) -> float:
@@ -110,6 +132,14 @@ class PyBulletWorld:
         self.upper_limits_rad = np.array(upper)
         self.max_velocity_rad_s = np.array(max_velocity)
         self._zero_velocities = [0.0] * self.num_joints
+
+    def retract_casters(self) -> None:
+        """Balance mode: the casters stop touching anything (the robot balances on its wheels)."""
+        if self.mode != "balance":
+            raise WorldError(f"casters retract only in balance mode (mode is {self.mode})")
+        for name in CASTER_LINKS:
+            self._p.setCollisionFilterGroupMask(self.robot_id, self.link_index[name], 0, 0)
+        self.casters_down = False
 
     def reset(self) -> None:
         """Rebuild the world: robot at the zero posture, objects removed."""
@@ -150,8 +180,16 @@ class PyBulletWorld:
         return np.array(state[4]), np.array(state[5])
 
     def base_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        position, orientation = self._p.getBasePositionAndOrientation(self.robot_id)
-        return np.array(position), np.array(orientation)
+        """World position [m] and orientation (x, y, z, w) of the base_link frame (the axle)."""
+        com_position, orientation = self._p.getBasePositionAndOrientation(self.robot_id)
+        rotation = np.array(self._p.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+        return np.array(com_position) - rotation @ self._base_com_offset_m, np.array(orientation)
+
+    def base_velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """Linear [m/s] and angular [rad/s] velocity of the base_link frame, world axes."""
+        com_linear, angular = (np.array(v) for v in self._p.getBaseVelocity(self.robot_id))
+        offset_world = self.rotation_world_from_base() @ self._base_com_offset_m
+        return com_linear - np.cross(angular, offset_world), angular
 
     def rotation_world_from_base(self) -> np.ndarray:
         _, orientation = self._p.getBasePositionAndOrientation(self.robot_id)
@@ -221,8 +259,10 @@ class PyBulletWorld:
         position, orientation = self._p.getBasePositionAndOrientation(body)
         return np.array(position), np.array(orientation)
 
-    def contacts_with_robot(self) -> list[tuple[str, np.ndarray, np.ndarray, float]]:
-        """Contacts of other bodies with the robot.
+    def contacts_with_robot(self, include_floor: bool = False
+                            ) -> list[tuple[str, np.ndarray, np.ndarray, float]]:
+        """Contacts of other bodies (spawned objects; the floor too if `include_floor`) with
+        the robot.
 
         Each: (robot link name, position on the robot [m], normal into the robot, force [N]).
         """
@@ -230,7 +270,7 @@ class PyBulletWorld:
         names[-1] = "base_link"
         out = []
         for c in self._p.getContactPoints(bodyA=self.robot_id):
-            if c[2] == self.robot_id:
+            if c[2] == self.robot_id or (c[2] == self.floor_id and not include_floor):
                 continue
             out.append((names.get(c[3], str(c[3])), np.array(c[5]), np.array(c[7]), c[9]))
         return out

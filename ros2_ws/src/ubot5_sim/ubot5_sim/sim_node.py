@@ -7,8 +7,9 @@ Topics (names relative, so namespaces and remapping work):
   /clock            rosgraph_msgs/Clock     simulated time
   joint_position_commands  sensor_msgs/JointState (name, position [rad], optional velocity)
   joint_current_commands   sensor_msgs/JointState (name, effort = current reference [A])
-  cmd_vel           geometry_msgs/Twist
-  /sim/truth/...    ground truth for scoring only
+  cmd_vel           geometry_msgs/Twist (modes stand and drive)
+  /sim/truth/...    ground truth for scoring only; /sim/truth/base_pose (nav_msgs/Odometry):
+                    base_link in the world frame, twist in base_link axes
 """
 
 from __future__ import annotations
@@ -86,7 +87,8 @@ class SimNode(Node):
                                  COMMAND_QOS)
         self.create_subscription(JointState, "joint_current_commands", self._on_current_command,
                                  COMMAND_QOS)
-        self.create_subscription(Twist, "cmd_vel", self._on_cmd_vel, COMMAND_QOS)
+        if p["mode"] != "balance":  # balancing, cmd_vel is the balance controller's input
+            self.create_subscription(Twist, "cmd_vel", self._on_cmd_vel, COMMAND_QOS)
         self.create_service(ApplyEndpointForce, "/sim/apply_endpoint_force", self._on_apply_force)
         self.create_service(SpawnWalls, "/sim/spawn_walls", self._on_spawn_walls)
         self.create_service(SpawnBucket, "/sim/spawn_bucket", self._on_spawn_bucket)
@@ -104,7 +106,10 @@ class SimNode(Node):
         declare = functools.partial(declare_described, self)
 
         p = {
-            "mode": declare("mode", "stand", "stand: base held fixed (thesis grasp set-up)"),
+            "mode": declare("mode", "stand",
+                            "stand: base held fixed (thesis grasp set-up); drive: free on its "
+                            "wheels and casters, cmd_vel drives the wheels; balance: on its two "
+                            "wheels, which take current commands (balance controller)"),
             "seed": declare("seed", 0, "seed of this robot's hardware errors"),
             "physics_rate_hz": declare("physics_rate_hz", 2000.0,
                                        "physics and servo rate [Hz]", 1000.0, 20000.0),
@@ -221,6 +226,11 @@ class SimNode(Node):
          pose.pose.pose.position.z) = position.tolist()
         (pose.pose.pose.orientation.x, pose.pose.pose.orientation.y,
          pose.pose.pose.orientation.z, pose.pose.pose.orientation.w) = orientation.tolist()
+        linear_world, angular_world = self.sim.world.base_velocity()
+        (pose.twist.twist.linear.x, pose.twist.twist.linear.y,
+         pose.twist.twist.linear.z) = (world_from_base.T @ linear_world).tolist()
+        (pose.twist.twist.angular.x, pose.twist.twist.angular.y,
+         pose.twist.twist.angular.z) = (world_from_base.T @ angular_world).tolist()
         self._truth_pose_pub.publish(pose)
 
     # Commands -------------------------------------------------------------------------------

@@ -31,7 +31,12 @@ class SimCommandError(ValueError):
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Simulator settings. Rates in [Hz], times in [s]."""
+    """Simulator settings. Rates in [Hz], times in [s].
+
+    `mode`: "stand" (base held fixed in a stand), "drive" (free on its wheels, casters keep it
+    from pitching over, wheels follow `command_base_velocity`) or "balance" (free on its two
+    wheels, which take current commands; the casters retract on the first wheel current).
+    """
 
     physics_rate_hz: float = 2000.0
     mode: str = "stand"
@@ -177,7 +182,8 @@ class Ubot5Simulator:
             raise SimCommandError(f"unknown joint '{name}' (known: {', '.join(self.joint_names)})"
                                   ) from exc
 
-    def _checked(self, names, values, what: str) -> tuple[np.ndarray, np.ndarray]:
+    def _checked(self, names, values, what: str, wheels_allowed: bool = False
+                 ) -> tuple[np.ndarray, np.ndarray]:
         names = list(names)
         values = np.asarray(values, dtype=float)
         if values.ndim != 1 or len(names) != len(values):
@@ -189,7 +195,9 @@ class Ubot5Simulator:
         if not np.all(np.isfinite(values)):
             raise SimCommandError(f"{what}: NaN or Inf values rejected")
         idx = np.array([self._joint_index(n) for n in names])
-        if any(self.joint_names[i] in WHEEL_JOINTS for i in idx):
+        if not wheels_allowed and any(self.joint_names[i] in WHEEL_JOINTS for i in idx):
+            if self.config.mode == "balance":
+                raise SimCommandError(f"{what}: in balance mode the wheels take current commands")
             raise SimCommandError(f"{what}: wheels are commanded through cmd_vel")
         return idx, values
 
@@ -212,9 +220,14 @@ class Ubot5Simulator:
         """Current (torque) mode; references beyond the servo's current limit are clipped.
 
         The joints return to position hold unless commands keep arriving
-        (`current_command_timeout_s`).
+        (`current_command_timeout_s`). In balance mode the wheels take current commands too
+        and the first one retracts the casters.
         """
-        idx, i_ref = self._checked(names, currents_a, "current command")
+        idx, i_ref = self._checked(names, currents_a, "current command",
+                                   wheels_allowed=self.config.mode == "balance")
+        if self.world.casters_down and any(i in self._wheel_idx for i in idx) and (
+                self.config.mode == "balance"):
+            self.world.retract_casters()
         limit = self.servo.current_limit_a[idx]
         self.servo.set_current(idx, np.clip(i_ref, -limit, limit))
         self._last_current_command_s[idx] = self.time_s
@@ -222,7 +235,13 @@ class Ubot5Simulator:
                 for i, c, lim in zip(idx, i_ref, limit) if abs(c) > lim]
 
     def command_base_velocity(self, linear_m_s: float, angular_rad_s: float) -> list[str]:
-        """Body twist for the wheels' velocity servos, held for `cmd_vel_timeout_s`."""
+        """Body twist for the wheels' velocity servos, held for `cmd_vel_timeout_s`.
+
+        Not in balance mode, where the balance controller drives the wheels' currents.
+        """
+        if self.config.mode == "balance":
+            raise SimCommandError("cmd_vel: in balance mode the wheels take current commands "
+                                  "(from the balance controller)")
         if not (math.isfinite(linear_m_s) and math.isfinite(angular_rad_s)):
             raise SimCommandError("cmd_vel: NaN or Inf rejected")
         left, right = self.odometry.wheel_velocities_for(linear_m_s, angular_rad_s)
