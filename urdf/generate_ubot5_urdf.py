@@ -53,6 +53,7 @@ CASTER_RADIUS_M = 0.03
 CASTER_OFFSET_X_M = 0.07  # the spheres end where the wheels do: the body front stays put
 CASTER_MASS_KG = 0.05
 CASTER_LATERAL_FRICTION = 0.01
+IMU_POSITION_M = (0.0, 0.0, 0.20)  # the inertial measurement unit, inside the chassis
 
 ARM_JOINT_LIMITS_RAD = {
     "tilt": (-math.pi / 2, math.pi),
@@ -152,6 +153,8 @@ def _base():
     out += _joint("base_footprint_joint", "fixed", "base_link", "base_footprint",
                   xyz=(0, 0, -WHEEL_RADIUS_M))
     out += _link("base_footprint", _inertial(1e-4, (1e-8, 1e-8, 1e-8)))
+    out += _joint("imu_joint", "fixed", "base_link", "imu_link", xyz=IMU_POSITION_M)
+    out += _link("imu_link", _inertial(1e-4, (1e-8, 1e-8, 1e-8)))
     for side, sign in (("left", 1), ("right", -1)):
         out += _joint(f"{side}_wheel_joint", "continuous", "base_link", f"{side}_wheel_link",
                       xyz=(0, sign * WHEEL_SEPARATION_M / 2, 0), axis=(0, 1, 0),

@@ -24,6 +24,7 @@ setup(
         "console_scripts": [
             "posture_player = ubot5_driver.posture_player:main",
             "motor_interface_node = ubot5_driver.motor_interface_node:main",
+            "balance_node = ubot5_driver.balance_node:main",
         ],
     },
 )

@@ -9,6 +9,7 @@ find_package(std_msgs REQUIRED)
 find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/BalanceState.msg"
   "msg/ComplianceState.msg"
   "msg/ContactEvent.msg"
   "msg/NavigatorStatus.msg"

@@ -50,3 +50,14 @@ friction:
     pan: {stiction_nm: [0.6, 0.9], viscous_nm_s_per_rad: [0.02, 0.05]}
     twist: {stiction_nm: [0.30, 0.45], viscous_nm_s_per_rad: [0.01, 0.02]}
     elbow: {stiction_nm: [0.40, 0.60], viscous_nm_s_per_rad: [0.01, 0.03]}
+
+# The chassis IMU (a MEMS accelerometer + gyroscope, read at 500 Hz). Project choice (the
+# thesis gives none), typical of an MPU-6000-class part after its start-up calibration:
+# gyroscope noise 0.005-0.01 deg/s/sqrt(Hz) over a ~250 Hz bandwidth, a turn-on bias of a few
+# tenths of a degree per second; accelerometer noise 300-500 ug/sqrt(Hz), bias a few mg.
+# Noise levels are per reading (RMS), biases constant per axis.
+imu:
+  gyro_bias_rad_s: [-0.006, 0.006]
+  gyro_noise_std_rad_s: [0.0015, 0.003]
+  accel_bias_m_s2: [-0.04, 0.04]
+  accel_noise_std_m_s2: [0.04, 0.08]

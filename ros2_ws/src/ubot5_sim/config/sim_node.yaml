@@ -12,6 +12,7 @@ sim_node:
     cmd_vel_timeout_s: 0.5
     base_frame_id: base_link
     odom_frame_id: odom
+    imu_frame_id: imu_link
     world_frame_id: world
     wall_thickness_m: 0.05
     wall_height_m: 0.8

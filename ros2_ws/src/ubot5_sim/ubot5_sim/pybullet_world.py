@@ -185,11 +185,19 @@ class PyBulletWorld:
         rotation = np.array(self._p.getMatrixFromQuaternion(orientation)).reshape(3, 3)
         return np.array(com_position) - rotation @ self._base_com_offset_m, np.array(orientation)
 
+    def link_position_in_base(self, link_name: str) -> np.ndarray:
+        """A link frame's position in base_link [m] (for links fixed to the base)."""
+        if link_name not in self.link_index:
+            raise WorldError(f"no link '{link_name}'")
+        position, _ = self.link_pose(link_name)
+        base_position, _ = self.base_pose()
+        return self.rotation_world_from_base().T @ (position - base_position)
+
     def base_velocity(self) -> tuple[np.ndarray, np.ndarray]:
         """Linear [m/s] and angular [rad/s] velocity of the base_link frame, world axes."""
         com_linear, angular = (np.array(v) for v in self._p.getBaseVelocity(self.robot_id))
         offset_world = self.rotation_world_from_base() @ self._base_com_offset_m
-        return com_linear - np.cross(angular, offset_world), angular
+        return com_linear - _cross(angular, offset_world), angular
 
     def rotation_world_from_base(self) -> np.ndarray:
         _, orientation = self._p.getBasePositionAndOrientation(self.robot_id)
@@ -279,6 +287,12 @@ class PyBulletWorld:
         if self._client is not None and pybullet.isConnected(self._client):
             pybullet.disconnect(self._client)
         self._client = None
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors (np.cross costs ~50 us a call)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
 
 
 class _ClientBound:

@@ -4,6 +4,8 @@ Topics (names relative, so namespaces and remapping work):
   joint_states      sensor_msgs/JointState  encoder position [rad] and velocity [rad/s]
   motor_currents    sensor_msgs/JointState  effort = measured motor current [A]
   odom              nav_msgs/Odometry       from the wheel encoders
+  imu               sensor_msgs/Imu         chassis accelerometer [m/s^2] and gyroscope [rad/s]
+                                            (no orientation: orientation_covariance[0] = -1)
   /clock            rosgraph_msgs/Clock     simulated time
   joint_position_commands  sensor_msgs/JointState (name, position [rad], optional velocity)
   joint_current_commands   sensor_msgs/JointState (name, effort = current reference [A])
@@ -29,7 +31,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 from ubot5_interfaces.srv import ApplyEndpointForce, RemoveObjects, SpawnBucket, SpawnWalls
 from ubot5_node_support.log_throttle import KeyedThrottle
@@ -76,6 +78,10 @@ class SimNode(Node):
         self._current_pub = self.create_publisher(JointState, "motor_currents",
                                                   qos_profile_sensor_data)
         self._odom_pub = self.create_publisher(Odometry, "odom", qos_profile_sensor_data)
+        self._imu_msg = Imu()
+        self._imu_msg.header.frame_id = p["imu_frame_id"]
+        self._imu_msg.orientation_covariance[0] = -1.0
+        self._imu_pub = self.create_publisher(Imu, "imu", qos_profile_sensor_data)
         self._clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
         self._truth_current_pub = self.create_publisher(JointState, "/sim/truth/motor_currents", 10)
         self._truth_force_pubs = {
@@ -133,6 +139,7 @@ class SimNode(Node):
                 0.0, 3600.0),
             "base_frame_id": declare("base_frame_id", "base_link", "robot base frame (REP 105)"),
             "odom_frame_id": declare("odom_frame_id", "odom", "odometry frame (REP 105)"),
+            "imu_frame_id": declare("imu_frame_id", "imu_link", "frame of the imu readings"),
             "world_frame_id": declare("world_frame_id", "world", "ground-truth world frame"),
             "wall_thickness_m": declare("wall_thickness_m", 0.05, "default wall thickness [m]",
                                         0.001, 1.0),
@@ -191,8 +198,18 @@ class SimNode(Node):
         self._current_pub.publish(self._joint_msg(stamp, effort=self.sim.measured_currents_a(),
                                                   msg=self._current_msg))
         self._odom_pub.publish(self._odom_msg(stamp))
+        self._imu_pub.publish(self._imu_reading_msg(stamp))
         self._clock_msg.clock = stamp
         self._clock_pub.publish(self._clock_msg)
+
+    def _imu_reading_msg(self, stamp: Time) -> Imu:
+        reading = self.sim.imu_reading()
+        msg = self._imu_msg
+        msg.header.stamp = stamp
+        a, w = msg.linear_acceleration, msg.angular_velocity
+        a.x, a.y, a.z = reading.linear_acceleration_m_s2.tolist()
+        w.x, w.y, w.z = reading.angular_velocity_rad_s.tolist()
+        return msg
 
     def _odom_msg(self, stamp: Time) -> Odometry:
         odom = self.sim.odometry

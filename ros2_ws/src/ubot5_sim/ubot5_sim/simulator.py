@@ -18,11 +18,13 @@ from ubot5_description.paths import urdf_path as default_urdf_path
 from ubot5_sim.current_sensing import CurrentSenseBank
 from ubot5_sim.friction import transmission_torques
 from ubot5_sim.hardware_truth import HardwareTruth, draw_hardware_truth, load_truth_config
+from ubot5_sim.imu import ImuReading, SimulatedImu, draw_imu_truth
 from ubot5_sim.odometry import DiffDriveOdometry
 from ubot5_sim.pybullet_world import END_EFFECTOR_LINKS, PyBulletWorld, WallSegment, WorldError
 from ubot5_sim.servo import MotorServo, ServoMode
 
 WHEEL_JOINTS = ("left_wheel_joint", "right_wheel_joint")
+IMU_LINK = "imu_link"
 
 
 class SimCommandError(ValueError):
@@ -94,6 +96,9 @@ class Ubot5Simulator:
         self.truth: HardwareTruth = draw_hardware_truth(seed, self.table, self._truth_config)
         self._rng = np.random.default_rng(seed + 1_000_003)
         self.sensing = CurrentSenseBank(self.truth, self.table, self._rng)
+        imu_rng = np.random.default_rng(seed + 2_000_003)
+        self.imu = SimulatedImu(draw_imu_truth(self._truth_config, imu_rng),
+                                self.world.link_position_in_base(IMU_LINK), imu_rng)
         self.servo = MotorServo(self.table)
         self.time_s = 0.0
         self.steps = 0
@@ -111,6 +116,7 @@ class Ubot5Simulator:
         self._endpoint_forces: dict[str, _EndpointForce] = {}
         self.odometry.reset()
         self.odometry.update(self._q[self._wheel_idx[0]], self._q[self._wheel_idx[1]], 0.0)
+        self._update_imu(0.0)
         self.timeouts: list[str] = []
 
     def reset(self, seed: int | None = None) -> None:
@@ -140,6 +146,13 @@ class Ubot5Simulator:
         self.sensing.update_thermal(self.true_current_a, count * self.dt_s)
         self.odometry.update(self._q[self._wheel_idx[0]], self._q[self._wheel_idx[1]],
                              count * self.dt_s)
+        self._update_imu(count * self.dt_s)
+
+    def _update_imu(self, elapsed_s: float) -> None:
+        if self.config.mode == "stand" and elapsed_s > 0:
+            return  # the base is fixed: the IMU's inputs never change
+        linear, angular = self.world.base_velocity()
+        self.imu.update(self.world.rotation_world_from_base(), linear, angular, elapsed_s)
 
     def _check_timeouts(self) -> None:
         """Once per `step()` call: stale current commands and cmd_vel fall back to holding."""
@@ -173,6 +186,11 @@ class Ubot5Simulator:
     def measured_currents_a(self) -> np.ndarray:
         """Motor currents as the H-bridge current sense and 12-bit ADC report them [A]."""
         return self.sensing.read(self.true_current_a)
+
+    def imu_reading(self) -> ImuReading:
+        """The chassis IMU: specific force [m/s^2] (averaged over the last step() call) and
+        angular velocity [rad/s], imu_link axes, with this robot's biases and noise."""
+        return self.imu.read()
 
     # Commands -------------------------------------------------------------------------------
     def _joint_index(self, name: str) -> int:

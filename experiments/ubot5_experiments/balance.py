@@ -1,0 +1,276 @@
+"""`scripts/experiment balance`: the balance controller on simulated robots (issue 8).
+
+Per trial (robot seed = --seed + trial), each part on a fresh robot in the simulator's balance
+mode, in process (`balance_harness`: simulator core at 2 kHz, controller core at 500 Hz):
+  course      stand 2 s, drive a straight 5 m course at 0.5 m/s (cmd_vel), stop, stand 3 s;
+              pitch RMS about the posture's equilibrium while driving, speed tracking.
+  pushes      0.2 s horizontal pushes at the right end-effector, forward and backward, on a
+              ladder of magnitudes (5 N steps) until one is not recovered (a fall, or not back
+              within 3 deg of the equilibrium 3 s later); the largest recovered with all smaller
+              ones recovered, per direction.
+  arm motion  the arms swept through reaching, overhead, sideways and trunk-turned postures
+              (1 rad/s ramps) standing, then again while driving at 0.3 m/s, then holding a
+              1.88 kg load (9.2 N down at each hand, taken up over 1.5 s) for 5 s with both
+              arms reaching forward.
+Metrics: falls (course), pitch_rms_deg (mean over trials; _max the worst), max_push_n (the
+smallest over trials and directions), arm_motion_falls, push_falls_at_or_below_20_n, and
+tracking figures. Targets: 0 falls; 20 N pushes recovered.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import statistics
+from pathlib import Path
+
+import numpy as np
+
+from ubot5_experiments.framework import ExperimentOptions, ExperimentResult, Progress
+
+NAME = "balance"
+DESCRIPTION = "balance controller: falls, pitch RMS on a 5 m course, largest push recovered"
+COURSE_M = 5.0
+COURSE_SPEED_M_S = 0.5
+PUSH_DURATION_S = 0.2
+PUSH_SETTLE_S = 3.0
+PUSH_RECOVERED_DEG = 3.0
+TARGET_PUSH_N = 20.0
+LOAD_N = 1.88 * 9.81 / 2  # the standard bucket shared by both hands
+LOAD_RAMP_S = 1.5
+
+ARM_SEQUENCE = [  # (joint targets [rad], hold [s]) swept at 1 rad/s
+    ({"left_arm_tilt_joint": 1.5, "right_arm_tilt_joint": 1.5,
+      "left_arm_elbow_joint": -1.5, "right_arm_elbow_joint": -1.5}, 1.0),
+    ({"right_arm_tilt_joint": 2.8, "left_arm_tilt_joint": -0.5}, 1.0),
+    ({"left_arm_pan_joint": 1.2, "right_arm_pan_joint": 1.2, "right_arm_tilt_joint": 1.0}, 1.0),
+    ({"trunk_joint": 0.8, "left_arm_pan_joint": 0.0, "right_arm_pan_joint": 0.0,
+      "left_arm_tilt_joint": 1.5, "right_arm_tilt_joint": 1.5}, 1.0),
+    ({"trunk_joint": 0.0, "left_arm_tilt_joint": 0.0, "right_arm_tilt_joint": 0.0,
+      "left_arm_elbow_joint": 0.0, "right_arm_elbow_joint": 0.0}, 1.0),
+]
+ARM_SPEED_RAD_S = 1.0
+
+
+def _robot(seed: int):
+    from ubot5_experiments.balance_harness import BalancingRobot
+
+    return BalancingRobot(seed)
+
+
+def _lean_deg(robot) -> float:
+    return math.degrees(robot.true_pitch_rad() - robot.true_equilibrium_pitch_rad())
+
+
+def run_course(seed: int, quick: bool) -> dict:
+    robot = _robot(seed)
+    trace = []
+    try:
+        def record(r):
+            if r.periods % 5 == 0:
+                trace.append((r.time_s, _lean_deg(r), r.last.speed_m_s, r.base_position_m()[0]))
+
+        standing = robot.run(2.0, each=record)
+        start_x = robot.base_position_m()[0]
+        start_t = robot.time_s
+        leans, speeds, fell = [], [], not standing
+        course = COURSE_M / (2.5 if quick else 1.0)
+        while not fell and robot.base_position_m()[0] - start_x < course:
+            fell = not robot.run(0.02, twist=(COURSE_SPEED_M_S, 0.0), each=record)
+            leans.append(_lean_deg(robot))
+            speeds.append(float(np.linalg.norm(robot.sim.world.base_velocity()[0][:2])))
+            if robot.time_s - start_t > 3 * course / COURSE_SPEED_M_S:
+                break  # not getting there
+        course_time = robot.time_s - start_t
+        travelled = robot.base_position_m()[0] - start_x
+        if not fell:
+            fell = not robot.run(3.0, each=record)
+        cruise = speeds[len(speeds) // 3:] or [0.0]
+        return {"fell": fell, "pitch_rms_deg": float(np.sqrt(np.mean(np.square(leans))))
+                if leans else math.nan, "pitch_max_deg": float(np.max(np.abs(leans)))
+                if leans else math.nan, "course_time_s": course_time, "travelled_m": travelled,
+                "cruise_speed_m_s": float(np.mean(cruise)),
+                "lateral_drift_m": float(robot.base_position_m()[1]), "trace": trace}
+    finally:
+        robot.close()
+
+
+def run_pushes(seed: int, direction: float, magnitudes: list[float]) -> dict:
+    robot = _robot(seed)
+    recovered, results, trace = 0.0, [], []
+    try:
+        def record(r):
+            if r.periods % 5 == 0:
+                trace.append((r.time_s, _lean_deg(r), r.base_position_m()[0]))
+
+        if not robot.run(2.0, each=record):
+            return {"max_recovered_n": 0.0, "results": [(0.0, False)], "trace": trace}
+        for force in magnitudes:
+            robot.sim.apply_endpoint_force("right", [direction * force, 0.0, 0.0],
+                                           frame="world", duration_s=PUSH_DURATION_S)
+            up = robot.run(PUSH_DURATION_S + PUSH_SETTLE_S, each=record)
+            ok = up and abs(_lean_deg(robot)) < PUSH_RECOVERED_DEG
+            results.append((force, ok))
+            if not ok:
+                break
+            recovered = force
+        return {"max_recovered_n": recovered, "results": results, "trace": trace}
+    finally:
+        robot.close()
+
+
+def _ramp_arms(robot, targets: dict[str, float], hold_s: float, twist) -> bool:
+    q, _ = robot.sim.joint_state()
+    start = {n: float(q[robot.sim.joint_names.index(n)]) for n in targets}
+    duration = max(abs(targets[n] - start[n]) for n in targets) / ARM_SPEED_RAD_S
+    steps = max(1, round(duration / 0.02))
+    for k in range(1, steps + 1):
+        s = k / steps
+        robot.command_arms({n: start[n] + s * (targets[n] - start[n]) for n in targets})
+        if not robot.run(0.02, twist=twist):
+            return False
+    return robot.run(hold_s, twist=twist)
+
+
+def run_arm_motion(seed: int, quick: bool) -> dict:
+    outcome = {}
+    for case, twist, load in (("standing", None, False), ("driving", (0.3, 0.0), False),
+                              ("load", None, True)):
+        if quick and case == "driving":
+            continue
+        robot = _robot(seed)
+        try:
+            up = robot.run(2.0)
+            if load:  # reach forward, take the load, hold it 5 s, let go, arms back
+                up = up and _ramp_arms(robot, ARM_SEQUENCE[0][0], 1.0, None)
+                steps = round(LOAD_RAMP_S / 0.02)
+                for k in range(1, steps + 1):  # lifted over LOAD_RAMP_S, as a grasp would
+                    for arm in ("left", "right"):
+                        robot.sim.apply_endpoint_force(arm, [0.0, 0.0, -LOAD_N * k / steps],
+                                                       frame="world")
+                    up = up and robot.run(0.02)
+                up = up and robot.run(5.0)
+                for arm in ("left", "right"):
+                    robot.sim.clear_endpoint_force(arm)
+                up = up and _ramp_arms(robot, ARM_SEQUENCE[-1][0], 2.0, None)
+            for targets, hold in ([] if load else ARM_SEQUENCE):
+                if not up:
+                    break
+                up = _ramp_arms(robot, targets, hold, twist)
+            outcome[case] = {"fell": not up, "max_lean_deg": abs(_lean_deg(robot)),
+                             "sim_time_s": robot.time_s}
+        finally:
+            robot.close()
+    return outcome
+
+
+def run_trial(args) -> dict:
+    seed, quick = args
+    magnitudes = ([10.0, 20.0] if quick else [5.0 * k for k in range(1, 13)])
+    return {"seed": seed, "course": run_course(seed, quick),
+            "push_forward": run_pushes(seed, 1.0, magnitudes),
+            "push_backward": run_pushes(seed, -1.0, magnitudes),
+            "arm_motion": run_arm_motion(seed, quick)}
+
+
+def _plot(trials: list[dict], plots: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = []
+    first = trials[0]
+    t, lean, speed, x = (np.array(v) for v in zip(*first["course"]["trace"]))
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    axes[0].plot(t, lean)
+    axes[0].set_ylabel("pitch - equilibrium [deg]")
+    axes[1].plot(t, speed)
+    axes[1].axhline(COURSE_SPEED_M_S, color="grey", ls="--")
+    axes[1].set_ylabel("axle speed (encoders) [m/s]")
+    axes[2].plot(t, x)
+    axes[2].set_ylabel("true x [m]")
+    axes[2].set_xlabel("simulated time [s]")
+    fig.suptitle(f"5 m course at {COURSE_SPEED_M_S} m/s, robot seed {first['seed']}")
+    fig.tight_layout()
+    path = plots / "balance_course.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    out.append(path)
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for key, label in (("push_forward", "forward"), ("push_backward", "backward")):
+        t, lean, x = (np.array(v) for v in zip(*first[key]["trace"]))
+        axes[0].plot(t, lean, label=label)
+        axes[1].plot(t, x, label=label)
+    axes[0].set_ylabel("pitch - equilibrium [deg]")
+    axes[1].set_ylabel("true x [m]")
+    axes[1].set_xlabel("simulated time [s] (a push every 3.2 s, 5 N more each)")
+    axes[0].legend()
+    fig.suptitle(f"0.2 s pushes at the right end-effector, robot seed {first['seed']}")
+    fig.tight_layout()
+    path = plots / "balance_pushes.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    out.append(path)
+    return out
+
+
+def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
+    plots = Path(options.plots_dir or Path("results") / NAME)
+    plots.mkdir(parents=True, exist_ok=True)
+    trials_n = options.trials or (1 if options.quick else 3)
+    jobs = [(options.seed + k, options.quick) for k in range(trials_n)]
+    trials = []
+    if options.jobs > 1:
+        with multiprocessing.get_context("spawn").Pool(min(options.jobs, trials_n)) as pool:
+            for k, trial in enumerate(pool.imap(run_trial, jobs)):
+                trials.append(trial)
+                progress.update("trials", k + 1, trials_n, f"seed {trial['seed']}")
+    else:
+        for k, job in enumerate(jobs):
+            progress.update("trials", k, trials_n, f"seed {job[0]} running")
+            trials.append(run_trial(job))
+            progress.update("trials", k + 1, trials_n, f"seed {job[0]} done")
+
+    courses = [t["course"] for t in trials]
+    pushes = [t[k]["max_recovered_n"] for t in trials for k in ("push_forward", "push_backward")]
+    small_push_falls = sum(1 for t in trials for k in ("push_forward", "push_backward")
+                           for force, ok in t[k]["results"] if force <= TARGET_PUSH_N and not ok)
+    arm_cases = [c for t in trials for c in t["arm_motion"].values()]
+    metrics = {
+        "trials": trials_n,
+        "seeds": [t["seed"] for t in trials],
+        "falls": sum(c["fell"] for c in courses),
+        "pitch_rms_deg": statistics.mean(c["pitch_rms_deg"] for c in courses),
+        "pitch_rms_deg_max": max(c["pitch_rms_deg"] for c in courses),
+        "pitch_max_deg": max(c["pitch_max_deg"] for c in courses),
+        "course_m": COURSE_M / (2.5 if options.quick else 1.0),
+        "course_speed_m_s": COURSE_SPEED_M_S,
+        "cruise_speed_m_s": statistics.mean(c["cruise_speed_m_s"] for c in courses),
+        "course_time_s": statistics.mean(c["course_time_s"] for c in courses),
+        "max_push_n": min(pushes),
+        "max_push_n_per_trial_and_direction": pushes,
+        "push_duration_s": PUSH_DURATION_S,
+        "push_falls_at_or_below_20_n": small_push_falls,
+        "arm_motion_falls": sum(c["fell"] for c in arm_cases),
+        "arm_motion_runs": len(arm_cases),
+        "targets": {"falls": 0, "max_push_n": TARGET_PUSH_N},
+    }
+    rows = [("falls on the course (5 m at 0.5 m/s, stand, stop)", metrics["falls"], "0"),
+            ("pitch_rms_deg (mean / worst trial)",
+             f"{metrics['pitch_rms_deg']:.2f} / {metrics['pitch_rms_deg_max']:.2f}", "-"),
+            ("peak |pitch - equilibrium| on the course [deg]", metrics["pitch_max_deg"], "-"),
+            ("cruise speed [m/s]", metrics["cruise_speed_m_s"], "0.5"),
+            ("max_push_n (0.2 s at an end-effector, worst case)", metrics["max_push_n"],
+             ">= 20"),
+            ("falls from pushes <= 20 N", small_push_falls, "0"),
+            ("arm_motion_falls", f"{metrics['arm_motion_falls']} of {len(arm_cases)}", "0")]
+    for t in trials:
+        c = t["course"]
+        rows.append((f"seed {t['seed']}: course pitch RMS / peak [deg], pushes fwd / back [N]",
+                     f"{c['pitch_rms_deg']:.2f} / {c['pitch_max_deg']:.2f}, "
+                     f"{t['push_forward']['max_recovered_n']:.0f} / "
+                     f"{t['push_backward']['max_recovered_n']:.0f}", "-"))
+    artifacts = _plot(trials, plots)
+    return ExperimentResult(metrics=metrics, table_header=("metric", "value", "target"),
+                            table_rows=rows, artifacts=artifacts + [plots])

@@ -1,0 +1,203 @@
+"""Balance controller core: LQR gains, the closed loop on the pendulum model, falls, currents."""
+
+import math
+
+import numpy as np
+import pytest
+from ubot5_driver.balance_controller import (
+    BalanceConfig,
+    BalanceController,
+    BalanceControllerError,
+    WheelState,
+    acceleration_feedforward,
+    design_gains,
+    discretise,
+    pitch_plant,
+)
+from ubot5_driver.balance_model import BalanceModel
+from ubot5_driver.pitch_estimator import PitchEstimator
+
+K_NM_PER_A = (0.5738, 0.5738)  # Kt Rg Rp of the wheel motors (actuator table)
+ETA = (0.7, 0.7)
+ARM_POSTURES = [{}, {"left_arm_tilt_joint": 1.2, "right_arm_tilt_joint": 1.2},
+                {"left_arm_tilt_joint": 2.5, "left_arm_elbow_joint": -1.5,
+                 "right_arm_pan_joint": 1.2, "trunk_joint": 0.8},
+                {"right_arm_tilt_joint": -1.0, "right_arm_elbow_joint": 1.5}]
+
+
+@pytest.fixture(scope="module")
+def model():
+    return BalanceModel()
+
+
+@pytest.mark.parametrize("posture", ARM_POSTURES)
+def test_closed_loop_poles_stable_for_arm_postures(model, posture):
+    gains = design_gains(model.parameters(posture), BalanceConfig())
+    assert np.all(np.abs(gains.pitch_closed_loop_poles) < 1.0)
+    assert np.all(np.abs(gains.yaw_closed_loop_poles) < 1.0)
+    # The open loop is unstable: the design is not trivially stable.
+    a, _ = gains.params.pitch_dynamics()
+    assert np.max(np.linalg.eigvals(a).real) > 0
+    # Leaning forward must drive the wheels forward (positive torque for positive lean).
+    assert gains.pitch_gain[1] < 0
+
+
+def test_poles_stay_stable_with_the_true_motors_weaker_or_stronger(model):
+    """Gain margin: the loop stays stable when the wheel torque is 0.6x-1.6x what the
+    controller assumes (true efficiency 0.60-0.66 vs the nominal 0.70, eq. 2.1 vs 2.2)."""
+    config = BalanceConfig()
+    gains = design_gains(model.parameters(), config)
+    a_d, b_d = discretise(*pitch_plant(gains.params), 1.0 / config.rate_hz)
+    for scale in (0.6, 1.0, 1.6):
+        poles = np.linalg.eigvals(a_d - scale * b_d @ gains.pitch_gain[None, :])
+        assert np.all(np.abs(poles) < 1.0), scale
+
+
+class _Pendulum:
+    """The planar pendulum (nonlinear gravity) with an ideal IMU and encoders."""
+
+    def __init__(self, params, pitch_rad):
+        self.p = params
+        self.x = 0.0
+        self.lean = pitch_rad - params.equilibrium_pitch_rad
+        self.v = 0.0
+        self.lean_rate = 0.0
+        self.accel_x = 0.0
+
+    @property
+    def pitch(self):
+        return self.lean + self.p.equilibrium_pitch_rad
+
+    def sensors(self):
+        g = 9.81
+        c, s = math.cos(self.pitch), math.sin(self.pitch)
+        accel = (c * self.accel_x - s * g, 0.0, s * self.accel_x + c * g)
+        gyro = (0.0, self.lean_rate, 0.0)
+        r = self.p.wheel_radius_m
+        angle = self.x / r - self.pitch
+        rate = self.v / r - self.lean_rate
+        return gyro, accel, WheelState((angle, angle), (rate, rate))
+
+    def advance(self, torque_nm, dt_s, push_n=0.0, push_height_m=0.3):
+        p = self.p
+        m, lever, r = p.body_mass_kg, p.com_distance_m, p.wheel_radius_m
+        mass = np.array([[m + p.wheel_mass_kg + p.wheel_spin_inertia_kg_m2 / r**2,
+                          m * lever * math.cos(self.lean)],
+                         [m * lever * math.cos(self.lean),
+                          p.body_pitch_inertia_kg_m2 + m * lever**2]])
+        steps = 4
+        for _ in range(steps):
+            force = np.array([torque_nm / r + push_n + m * lever * math.sin(self.lean)
+                              * self.lean_rate**2,
+                              m * 9.81 * lever * math.sin(self.lean) - torque_nm
+                              + push_n * push_height_m])
+            acc = np.linalg.solve(mass, force)
+            h = dt_s / steps
+            self.v += acc[0] * h
+            self.lean_rate += acc[1] * h
+            self.x += self.v * h
+            self.lean += self.lean_rate * h
+            self.accel_x = acc[0]
+
+
+def _run(controller, plant, seconds, twist=(0.0, 0.0), push=None):
+    dt = controller.dt_s
+    log = []
+    for n in range(round(seconds / dt)):
+        if twist != (0.0, 0.0):
+            controller.command_twist(*twist)
+        out = controller.step(*plant.sensors())
+        t = n * dt
+        force = push[1] if push and push[0] <= t < push[0] + 0.2 else 0.0
+        plant.advance(float(np.sum(out.torques_nm)), dt, force)
+        log.append((t, plant.lean, plant.v, out))
+        if out.fallen:
+            break
+    return log
+
+
+def test_recovers_from_an_initial_lean_and_holds_position(model):
+    controller = BalanceController(model, K_NM_PER_A, ETA)
+    p = controller.gains.params
+    plant = _Pendulum(p, p.equilibrium_pitch_rad + math.radians(4))
+    log = _run(controller, plant, 6.0)
+    assert not log[-1][3].fallen
+    assert abs(plant.lean) < math.radians(0.5)
+    assert abs(plant.x) < 0.35 and abs(plant.v) < 0.05
+
+
+def test_tracks_a_commanded_speed(model):
+    controller = BalanceController(model, K_NM_PER_A, ETA)
+    plant = _Pendulum(controller.gains.params, controller.gains.params.equilibrium_pitch_rad)
+    log = _run(controller, plant, 6.0, twist=(0.5, 0.0))
+    speeds = [v for t, _, v, _ in log if t > 4.0]
+    assert np.mean(speeds) == pytest.approx(0.5, abs=0.03)
+    assert max(abs(lean) for _, lean, _, _ in log) < math.radians(10)
+
+
+def test_recovers_from_a_20_n_push(model):
+    controller = BalanceController(model, K_NM_PER_A, ETA)
+    plant = _Pendulum(controller.gains.params, controller.gains.params.equilibrium_pitch_rad)
+    log = _run(controller, plant, 5.0, push=(1.0, 20.0))
+    assert not log[-1][3].fallen
+    assert abs(plant.lean) < math.radians(1.0)
+
+
+def test_a_fall_stops_the_motors_until_reset(model):
+    config = BalanceConfig()
+    controller = BalanceController(model, K_NM_PER_A, ETA, config)
+    p = controller.gains.params
+    plant = _Pendulum(p, p.equilibrium_pitch_rad + config.fall_pitch_rad + 0.1)
+    controller.estimator.pitch_rad = plant.pitch
+    out = None
+    for _ in range(round(config.fall_time_s * config.rate_hz) + 2):
+        out = controller.step(*plant.sensors())
+    assert out.fallen and np.all(out.currents_a == 0.0)
+    controller.reset()
+    upright = _Pendulum(p, p.equilibrium_pitch_rad)
+    assert not controller.step(*upright.sensors()).fallen
+
+
+def test_currents_model_driving_and_back_driven_and_the_limit(model):
+    controller = BalanceController(model, K_NM_PER_A, ETA)
+    wheels = np.array([5.0, 5.0])  # rolling forward
+    forward = controller._current_for(np.array([0.5, 0.5]), wheels)
+    braking = controller._current_for(np.array([-0.5, -0.5]), wheels)
+    np.testing.assert_allclose(forward, 0.5 / (0.5738 * 0.7))  # eq. 2.1 inverted
+    np.testing.assert_allclose(braking, -0.5 * 0.7 / 0.5738)  # eq. 2.2 inverted
+    torques, currents, saturated = controller._currents(3.0, 1.5, np.zeros(2))
+    assert saturated and np.max(np.abs(currents)) <= 3.0 + 1e-9
+    assert np.sum(torques) == pytest.approx(3.0)  # the pitch torque kept, the turn shrunk
+    assert 0 < torques[1] - torques[0] < 1.5
+
+
+def test_acceleration_feedforward_leans_forward(model):
+    p = model.parameters()
+    torque, lean = acceleration_feedforward(p, 0.5)
+    assert torque > 0 and lean == pytest.approx(math.atan(0.5 / 9.81), rel=0.5)
+
+
+def test_bad_input_rejected(model):
+    controller = BalanceController(model, K_NM_PER_A, ETA)
+    wheels = WheelState((0.0, 0.0), (0.0, 0.0))
+    with pytest.raises(BalanceControllerError, match="NaN"):
+        controller.step((0.0, float("nan"), 0.0), (0.0, 0.0, 9.81), wheels)
+    with pytest.raises(BalanceControllerError, match="expected 3"):
+        controller.step((0.0, 0.0), (0.0, 0.0, 9.81), wheels)
+    with pytest.raises(BalanceControllerError, match="NaN"):
+        controller.command_twist(float("inf"), 0.0)
+    with pytest.raises(BalanceControllerError):
+        BalanceConfig(rate_hz=0.0)
+    with pytest.raises(BalanceControllerError):
+        BalanceController(model, (0.5,), ETA)
+
+
+def test_pitch_estimator_learns_the_gyro_bias_and_ignores_known_acceleration():
+    estimator = PitchEstimator()
+    pitch, bias, g = math.radians(3.0), 0.01, 9.81
+    for _ in range(round(30.0 * 500)):
+        est = estimator.update(bias, -g * math.sin(pitch), g * math.cos(pitch), 0.002)
+    assert est.pitch_rad == pytest.approx(pitch, abs=math.radians(0.05))
+    assert est.gyro_bias_rad_s == pytest.approx(bias, abs=1e-3)
+    level = PitchEstimator.accelerometer_pitch_rad(0.8, g, forward_acceleration_m_s2=0.8)
+    assert level == pytest.approx(0.0, abs=1e-9)

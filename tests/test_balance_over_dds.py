@@ -1,0 +1,108 @@
+"""The balancing robot over DDS: simulator in balance mode, motor interface (current gateway)
+and balance_node; 30 s of simulated time driving and turning while the right arm swings."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+from conftest import ROOT, NodeProcess
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Imu, JointState
+from ubot5_interfaces.msg import BalanceState
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+SIM_SECONDS = 30.0
+
+
+def _pitch(q) -> float:
+    return math.asin(max(-1.0, min(1.0, 2.0 * (q.w * q.y - q.z * q.x))))
+
+
+def _twist_at(t_s: float) -> tuple[float, float]:
+    """The drive schedule: forward, a turn, back, stand [m/s], [rad/s]."""
+    if t_s < 10.0:
+        return 0.35, 0.0
+    if t_s < 14.0:
+        return 0.1, 0.6
+    if t_s < 22.0:
+        return -0.2, 0.0
+    return 0.0, 0.0
+
+
+@pytest.fixture(scope="module")
+def balancing(probe):
+    procs = [NodeProcess(ROOT / "scripts" / "sim.sh", "-p", "mode:=balance", "-p", "seed:=3",
+                         log_name="sim_balance")]
+    probe.subscribe(Odometry, "/sim/truth/base_pose", qos=10, keep=20000)
+    probe.subscribe(BalanceState, "/balance/state", qos=RELIABLE, keep=20000)
+    probe.subscribe(JointState, "/joint_states", keep=200)
+    probe.subscribe(Imu, "/imu", keep=200)
+    try:
+        probe.wait_for("/imu", count=10, timeout_s=30.0)
+        procs.append(NodeProcess(ROOT / "scripts" / "bin" / "ros2", "run", "ubot5_driver",
+                                 "motor_interface_node", log_name="balance_gateway"))
+        procs.append(NodeProcess(ROOT / "scripts" / "bin" / "ros2", "run", "ubot5_driver",
+                                 "balance_node", log_name="balance_node"))
+        probe.wait_for("/balance/state", count=5, timeout_s=30.0)
+    except AssertionError:
+        logs = "\n".join(p.output()[-3000:] for p in procs)
+        for p in procs:
+            p.stop()
+        raise AssertionError("balancing graph did not come up:\n" + logs) from None
+    yield procs
+    for p in reversed(procs):
+        p.stop()
+
+
+def test_imu_reads_gravity_and_rates(balancing, probe):
+    imu = probe.messages("/imu")[-1]
+    assert imu.header.frame_id == "imu_link"
+    assert imu.linear_acceleration.z == pytest.approx(9.81, abs=1.0)
+    assert abs(imu.angular_velocity.y) < 1.0
+    assert imu.orientation_covariance[0] == -1.0
+
+
+def test_balances_30_s_while_driving_and_moving_an_arm(balancing, probe):
+    cmd = probe.publisher(Twist, "/cmd_vel", RELIABLE)
+    arm = probe.publisher(JointState, "/joint_position_commands", RELIABLE)
+    start_pose = probe.wait_for("/sim/truth/base_pose")[-1]
+    t0 = start_pose.header.stamp.sec + start_pose.header.stamp.nanosec * 1e-9
+    probe.clear("/sim/truth/base_pose")
+    probe.clear("/balance/state")
+    tilt_max = 0.0
+    deadline = time.monotonic() + 4 * SIM_SECONDS
+    sim_t = 0.0
+    while sim_t < SIM_SECONDS and time.monotonic() < deadline:
+        poses = probe.messages("/sim/truth/base_pose")
+        if poses:
+            stamp = poses[-1].header.stamp
+            sim_t = stamp.sec + stamp.nanosec * 1e-9 - t0
+        linear, angular = _twist_at(sim_t)
+        command = Twist()
+        command.linear.x, command.angular.z = linear, angular
+        cmd.publish(command)
+        tilt = 0.6 * (1 - math.cos(2 * math.pi * sim_t / 6.0))  # 0 .. 1.2 rad, 6 s period
+        arm.publish(JointState(name=["right_arm_tilt_joint", "right_arm_elbow_joint"],
+                               position=[tilt, -1.0]))
+        joints = probe.messages("/joint_states")
+        if joints:
+            tilt_max = max(tilt_max, joints[-1].position[
+                list(joints[-1].name).index("right_arm_tilt_joint")])
+        time.sleep(0.05)
+    logs = "\n".join(p.output()[-2000:] for p in balancing)
+    assert sim_t >= SIM_SECONDS, f"only {sim_t:.1f} s of simulated time\n{logs}"
+    states = probe.messages("/balance/state")
+    poses = probe.messages("/sim/truth/base_pose")
+    assert states and all(s.state == "balancing" for s in states), logs
+    assert states[-1].falls == 0
+    pitches = np.degrees([_pitch(p.pose.pose.orientation) for p in poses])
+    xs = np.array([p.pose.pose.position.x for p in poses]) - start_pose.pose.pose.position.x
+    assert np.max(np.abs(pitches)) < 15.0, f"peak pitch {np.max(np.abs(pitches)):.1f} deg"
+    assert np.max(xs) > 2.0, f"drove only {np.max(xs):.2f} m forward"  # ~0.35 m/s for 10 s
+    assert xs[-1] < np.max(xs) - 0.8  # and came back part of the way
+    assert tilt_max > 1.0  # the arm really swung
+    speeds = [s.speed_m_s for s in states]
+    assert max(speeds) == pytest.approx(0.35, abs=0.15)
