@@ -1,5 +1,5 @@
-"""The balancing robot over DDS: simulator in balance mode, motor interface (current gateway)
-and balance_node; 30 s of simulated time driving and turning while the right arm swings."""
+"""The balancing robot over DDS: simulator in balance mode and balance_node (wheel currents
+straight to the motors); 30 s of simulated time driving and turning while the right arm swings."""
 
 import math
 import time
@@ -42,8 +42,6 @@ def balancing(probe):
     probe.subscribe(Imu, "/imu", keep=200)
     try:
         probe.wait_for("/imu", count=10, timeout_s=30.0)
-        procs.append(NodeProcess(ROOT / "scripts" / "bin" / "ros2", "run", "ubot5_driver",
-                                 "motor_interface_node", log_name="balance_gateway"))
         procs.append(NodeProcess(ROOT / "scripts" / "bin" / "ros2", "run", "ubot5_driver",
                                  "balance_node", log_name="balance_node"))
         probe.wait_for("/balance/state", count=5, timeout_s=30.0)

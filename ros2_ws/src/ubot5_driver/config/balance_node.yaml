@@ -14,7 +14,7 @@ balance_node:
     speed_tolerance_m_s: 0.3
     pitch_rate_tolerance_rad_s: 0.5
     torque_tolerance_nm: 1.5
-    position_integral_tolerance_m_s: 0.1  # integral of x - x_ref: finds unmodelled loads
+    position_integral_tolerance_m_s: 0.3  # integral of x - x_ref: finds unmodelled loads
     max_integral_lean_rad: 0.3
     yaw_tolerance_rad: 0.2
     yaw_rate_tolerance_rad_s: 0.5
@@ -23,6 +23,8 @@ balance_node:
     max_speed_m_s: 1.0
     max_turn_rate_rad_s: 2.0
     max_acceleration_m_s2: 0.6
+    max_jerk_m_s3: 1.5
+    speed_approach_gain_1_s: 2.0
     max_angular_acceleration_rad_s2: 3.0
     max_position_error_m: 0.3
     max_yaw_error_rad: 0.5

@@ -4,7 +4,9 @@ Per control period (500 Hz by default):
   1. pitch and pitch rate from the IMU (`PitchEstimator`), the forward travel and speed of the
      axle and the yaw from the wheel encoders (wheel angles are relative to the body, so the
      axle's travel is r (mean wheel angle + pitch));
-  2. the reference: the commanded speed and turn rate, ramped at `max_acceleration_m_s2` and
+  2. the reference: the commanded speed and turn rate, ramped at `max_acceleration_m_s2`
+     (reached with `max_jerk_m_s3`, so the lean that the acceleration needs builds up
+     smoothly: a lean is only reached by first rolling the other way) and
      `max_angular_acceleration_rad_s2`, integrated into a moving reference position and yaw;
      the steady lean and torque an acceleration needs are fed forward;
   3. total wheel torque u = u_ff - K_pitch [x - x_ref, d - d_ff, v - v_ref, d', z] and
@@ -53,7 +55,7 @@ class BalanceConfig:
     speed_tolerance_m_s: float = 0.3
     pitch_rate_tolerance_rad_s: float = 0.5
     torque_tolerance_nm: float = 1.5
-    position_integral_tolerance_m_s: float = 0.1
+    position_integral_tolerance_m_s: float = 0.3
     max_integral_lean_rad: float = 0.3
     yaw_tolerance_rad: float = 0.2
     yaw_rate_tolerance_rad_s: float = 0.5
@@ -62,6 +64,8 @@ class BalanceConfig:
     max_speed_m_s: float = 1.0
     max_turn_rate_rad_s: float = 2.0
     max_acceleration_m_s2: float = 0.6
+    max_jerk_m_s3: float = 1.5
+    speed_approach_gain_1_s: float = 2.0  # acceleration = this x the speed still to go
     max_angular_acceleration_rad_s2: float = 3.0
     max_position_error_m: float = 0.3  # beyond it the reference is dragged along (after pushes)
     max_yaw_error_rad: float = 0.5
@@ -217,6 +221,7 @@ class BalanceController:
         self._x_ref = None
         self._yaw_ref = 0.0
         self._speed_ref = 0.0
+        self._acceleration_ref = 0.0
         self._turn_ref = 0.0
         self._command = (0.0, 0.0)
         self._command_age_s = math.inf
@@ -281,14 +286,15 @@ class BalanceController:
         self._command_age_s += dt
         target_speed, target_turn = (self._command if self._command_age_s <= c.command_timeout_s
                                      else (0.0, 0.0))
-        previous_speed_ref = self._speed_ref
-        self._speed_ref += float(np.clip(target_speed - self._speed_ref,
-                                         -c.max_acceleration_m_s2 * dt,
-                                         c.max_acceleration_m_s2 * dt))
+        wanted = float(np.clip(c.speed_approach_gain_1_s * (target_speed - self._speed_ref),
+                               -c.max_acceleration_m_s2, c.max_acceleration_m_s2))
+        self._acceleration_ref += float(np.clip(wanted - self._acceleration_ref,
+                                                -c.max_jerk_m_s3 * dt, c.max_jerk_m_s3 * dt))
+        self._speed_ref += self._acceleration_ref * dt
         self._turn_ref += float(np.clip(target_turn - self._turn_ref,
                                         -c.max_angular_acceleration_rad_s2 * dt,
                                         c.max_angular_acceleration_rad_s2 * dt))
-        acceleration_ref = (self._speed_ref - previous_speed_ref) / dt
+        acceleration_ref = self._acceleration_ref
         if self._x_ref is None:
             self._x_ref, self._yaw_ref = x, yaw
         self._x_ref += self._speed_ref * dt

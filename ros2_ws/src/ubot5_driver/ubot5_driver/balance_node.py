@@ -68,6 +68,8 @@ CONFIG_DESCRIPTIONS = {
     "max_speed_m_s": "cmd_vel linear speed limit [m/s]",
     "max_turn_rate_rad_s": "cmd_vel turn-rate limit [rad/s]",
     "max_acceleration_m_s2": "speed reference ramp [m/s^2]",
+    "max_jerk_m_s3": "the ramp's acceleration changes at most this fast [m/s^3]",
+    "speed_approach_gain_1_s": "acceleration = this x the speed still to go [1/s]",
     "max_angular_acceleration_rad_s2": "turn-rate reference ramp [rad/s^2]",
     "max_position_error_m": "the reference is dragged along beyond this distance [m]",
     "max_yaw_error_rad": "the yaw reference is dragged along beyond this [rad]",

@@ -124,3 +124,47 @@ def test_stand_mode_keeps_the_base_fixed():
             sim.world.retract_casters()
     finally:
         sim.close()
+
+
+def test_imu_at_rest_reads_gravity_with_this_robots_bias_and_noise():
+    sim = Ubot5Simulator(SimConfig(seed=7))
+    try:
+        readings = []
+        for _ in range(300):
+            sim.step(4)
+            readings.append(sim.imu_reading())
+        accel = np.array([r.linear_acceleration_m_s2 for r in readings])
+        gyro = np.array([r.angular_velocity_rad_s for r in readings])
+        truth = sim.imu.truth
+        np.testing.assert_allclose(accel.mean(axis=0), [0, 0, 9.81] + truth.accel_bias_m_s2,
+                                   atol=4 * truth.accel_noise_std_m_s2 / np.sqrt(300))
+        np.testing.assert_allclose(gyro.mean(axis=0), truth.gyro_bias_rad_s,
+                                   atol=4 * truth.gyro_noise_std_rad_s / np.sqrt(300))
+        assert accel[:, 2].std() == pytest.approx(truth.accel_noise_std_m_s2, rel=0.25)
+        other = Ubot5Simulator(SimConfig(seed=8))
+        try:
+            assert not np.allclose(other.imu.truth.gyro_bias_rad_s, truth.gyro_bias_rad_s)
+        finally:
+            other.close()
+    finally:
+        sim.close()
+
+
+def test_imu_feels_the_base_accelerate_and_pitch(drive):
+    drive.reset()
+    drive.step(400)
+    speeds, accels, pitch_rates = [], [], []
+    for _ in range(40):  # 0.4 s of spin-up at the current limit
+        drive.command_base_velocity(0.5, 0.0)
+        drive.step(20)
+        true = drive.imu.true_reading()
+        speeds.append(drive.world.base_velocity()[0][0])
+        accels.append(true.linear_acceleration_m_s2[0])
+        pitch_rates.append(true.angular_velocity_rad_s[1])
+    mean_accel = (speeds[-1] - speeds[0]) / (39 * 20 * drive.dt_s)
+    assert mean_accel > 0.3
+    # Specific force along x: the acceleration, plus gravity's share as the base pitches back.
+    pitch = _pitch(drive.world.base_pose()[1])
+    assert np.mean(accels[5:]) == pytest.approx(mean_accel - 9.81 * math.sin(pitch), abs=0.25)
+    reading = drive.imu_reading()
+    assert reading.linear_acceleration_m_s2.shape == (3,)
