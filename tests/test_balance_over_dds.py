@@ -15,6 +15,12 @@ from ubot5_interfaces.msg import BalanceState
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 SIM_SECONDS = 30.0
+# A 500 Hz loop over DDS needs its node scheduled every 2 ms of simulated time, which a busy
+# 2-core machine (simulator, controller, probe, pytest, other jobs) cannot promise: the
+# simulator waits for each period's wheel command (lockstep, up to 50 ms wall), so this tests
+# the node graph's function, not the machine's scheduling.
+REAL_TIME_FACTOR = 1.0
+LOCKSTEP_TIMEOUT_S = 0.05
 
 
 def _pitch(q) -> float:
@@ -35,6 +41,8 @@ def _twist_at(t_s: float) -> tuple[float, float]:
 @pytest.fixture(scope="module")
 def balancing(probe):
     procs = [NodeProcess(ROOT / "scripts" / "sim.sh", "-p", "mode:=balance", "-p", "seed:=3",
+                         "-p", f"real_time_factor:={REAL_TIME_FACTOR}",
+                         "-p", f"lockstep_timeout_s:={LOCKSTEP_TIMEOUT_S}",
                          log_name="sim_balance")]
     probe.subscribe(Odometry, "/sim/truth/base_pose", qos=10, keep=20000)
     probe.subscribe(BalanceState, "/balance/state", qos=RELIABLE, keep=20000)
@@ -71,7 +79,7 @@ def test_balances_30_s_while_driving_and_moving_an_arm(balancing, probe):
     probe.clear("/sim/truth/base_pose")
     probe.clear("/balance/state")
     tilt_max = 0.0
-    deadline = time.monotonic() + 4 * SIM_SECONDS
+    deadline = time.monotonic() + 4 * SIM_SECONDS / REAL_TIME_FACTOR
     sim_t = 0.0
     while sim_t < SIM_SECONDS and time.monotonic() < deadline:
         poses = probe.messages("/sim/truth/base_pose")
@@ -97,10 +105,15 @@ def test_balances_30_s_while_driving_and_moving_an_arm(balancing, probe):
     assert states and all(s.state == "balancing" for s in states), logs
     assert states[-1].falls == 0
     pitches = np.degrees([_pitch(p.pose.pose.orientation) for p in poses])
-    xs = np.array([p.pose.pose.position.x for p in poses]) - start_pose.pose.pose.position.x
+    start = start_pose.pose.pose.position
+    xy = np.array([[p.pose.pose.position.x - start.x, p.pose.pose.position.y - start.y]
+                   for p in poses])
     assert np.max(np.abs(pitches)) < 15.0, f"peak pitch {np.max(np.abs(pitches)):.1f} deg"
-    assert np.max(xs) > 2.0, f"drove only {np.max(xs):.2f} m forward"  # ~0.35 m/s for 10 s
-    assert xs[-1] < np.max(xs) - 0.8  # and came back part of the way
+    farthest = np.max(np.linalg.norm(xy, axis=1))
+    path = np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1))
+    assert farthest > 2.0, f"got only {farthest:.2f} m away"  # ~0.35 m/s for 10 s
+    # 3.5 m forward, 0.4 m while turning, 1.6 m backward.
+    assert path == pytest.approx(5.5, abs=1.0), f"path {path:.2f} m"
     assert tilt_max > 1.0  # the arm really swung
     speeds = [s.speed_m_s for s in states]
     assert max(speeds) == pytest.approx(0.35, abs=0.15)

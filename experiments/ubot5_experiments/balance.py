@@ -12,6 +12,7 @@ mode, in process (`balance_harness`: simulator core at 2 kHz, controller core at
               (1 rad/s ramps) standing, then again while driving at 0.3 m/s, then holding a
               1.88 kg load (9.2 N down at each hand, taken up over 1.5 s) for 5 s with both
               arms reaching forward.
+  wall push   arms reaching forward, drive into a wall at 0.2 m/s, keep pushing, back off.
 Metrics: falls (course), pitch_rms_deg (mean over trials; _max the worst), max_push_n (the
 smallest over trials and directions), arm_motion_falls, push_falls_at_or_below_20_n, and
 tracking figures. Targets: 0 falls; 20 N pushes recovered.
@@ -164,13 +165,36 @@ def run_arm_motion(seed: int, quick: bool) -> dict:
     return outcome
 
 
+def run_wall_push(seed: int) -> dict:
+    """Arms reaching forward, drive into a wall at 0.2 m/s, keep pushing 4 s, back off."""
+    from ubot5_sim.pybullet_world import WallSegment
+
+    robot = _robot(seed)
+    peak_force, peak_lean = 0.0, 0.0
+    try:
+        up = robot.run(1.0) and _ramp_arms(robot, ARM_SEQUENCE[0][0], 0.5, None)
+        reach = robot.sim.world.link_pose("right_end_effector")[0][0]
+        robot.sim.spawn_walls([WallSegment(reach + 0.5, -1.0, reach + 0.5, 1.0)])
+        for k in range(round(9.0 / 0.02)):
+            if not up:
+                break
+            up = robot.run(0.02, twist=(0.2, 0.0) if k < 350 else (-0.2, 0.0))
+            contacts = robot.sim.world.contacts_with_robot()
+            peak_force = max(peak_force, sum(f for *_, f in contacts))
+            peak_lean = max(peak_lean, abs(_lean_deg(robot)))
+        return {"fell": not up, "peak_contact_force_n": peak_force, "max_lean_deg": peak_lean}
+    finally:
+        robot.close()
+
+
 def run_trial(args) -> dict:
     seed, quick = args
     magnitudes = ([10.0, 20.0] if quick else [5.0 * k for k in range(1, 13)])
     return {"seed": seed, "course": run_course(seed, quick),
             "push_forward": run_pushes(seed, 1.0, magnitudes),
             "push_backward": run_pushes(seed, -1.0, magnitudes),
-            "arm_motion": run_arm_motion(seed, quick)}
+            "arm_motion": run_arm_motion(seed, quick),
+            "wall_push": run_wall_push(seed)}
 
 
 def _plot(trials: list[dict], plots: Path) -> list[Path]:
@@ -254,6 +278,9 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "push_falls_at_or_below_20_n": small_push_falls,
         "arm_motion_falls": sum(c["fell"] for c in arm_cases),
         "arm_motion_runs": len(arm_cases),
+        "wall_push_falls": sum(t["wall_push"]["fell"] for t in trials),
+        "wall_push_peak_contact_force_n": max(t["wall_push"]["peak_contact_force_n"]
+                                              for t in trials),
         "targets": {"falls": 0, "max_push_n": TARGET_PUSH_N},
     }
     rows = [("falls on the course (5 m at 0.5 m/s, stand, stop)", metrics["falls"], "0"),
@@ -264,7 +291,9 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
             ("max_push_n (0.2 s at an end-effector, worst case)", metrics["max_push_n"],
              ">= 20"),
             ("falls from pushes <= 20 N", small_push_falls, "0"),
-            ("arm_motion_falls", f"{metrics['arm_motion_falls']} of {len(arm_cases)}", "0")]
+            ("arm_motion_falls", f"{metrics['arm_motion_falls']} of {len(arm_cases)}", "0"),
+            ("falls pushing a wall (arms forward, 0.2 m/s, 7 s)",
+             f"{metrics['wall_push_falls']} of {trials_n}", "0")]
     for t in trials:
         c = t["course"]
         rows.append((f"seed {t['seed']}: course pitch RMS / peak [deg], pushes fwd / back [N]",

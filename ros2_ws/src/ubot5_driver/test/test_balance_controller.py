@@ -13,6 +13,7 @@ from ubot5_driver.balance_controller import (
     design_gains,
     discretise,
     pitch_plant,
+    solve_dare,
 )
 from ubot5_driver.balance_model import BalanceModel
 from ubot5_driver.pitch_estimator import PitchEstimator
@@ -201,3 +202,18 @@ def test_pitch_estimator_learns_the_gyro_bias_and_ignores_known_acceleration():
     assert est.gyro_bias_rad_s == pytest.approx(bias, abs=1e-3)
     level = PitchEstimator.accelerometer_pitch_rad(0.8, g, forward_acceleration_m_s2=0.8)
     assert level == pytest.approx(0.0, abs=1e-9)
+
+
+def test_numpy_discretisation_and_riccati_match_scipy(model):
+    scipy_linalg = pytest.importorskip("scipy.linalg")
+    a, b = pitch_plant(model.parameters())
+    dt = 0.002
+    a_d, b_d = discretise(a, b, dt)
+    block = np.zeros((6, 6))
+    block[:5, :5], block[:5, 5:] = a, b
+    reference = scipy_linalg.expm(block * dt)
+    np.testing.assert_allclose(a_d, reference[:5, :5], rtol=1e-10, atol=1e-13)
+    np.testing.assert_allclose(b_d, reference[:5, 5:], rtol=1e-10, atol=1e-13)
+    q, r = np.diag([11.0, 400.0, 11.0, 4.0, 11.0]), np.array([[0.44]])
+    np.testing.assert_allclose(solve_dare(a_d, b_d, q, r),
+                               scipy_linalg.solve_discrete_are(a_d, b_d, q, r), rtol=1e-7)

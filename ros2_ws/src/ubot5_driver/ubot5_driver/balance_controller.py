@@ -34,7 +34,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg
 
 from ubot5_driver.balance_model import BalanceModel, PendulumParameters
 from ubot5_driver.pitch_estimator import PitchEstimator
@@ -123,20 +122,59 @@ class Gains:
     yaw_closed_loop_poles: np.ndarray = field(repr=False)
 
 
+def _expm(m: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring a Taylor series (numpy only: scipy's expm
+    and ARE solvers run multi-threaded LAPACK that takes tens of ms for these small matrices
+    on a loaded machine, which a 500 Hz loop re-deriving its gains cannot afford)."""
+    norm = np.max(np.sum(np.abs(m), axis=1))
+    squarings = max(0, int(np.ceil(np.log2(norm / 0.25)))) if norm > 0.25 else 0
+    scaled = m / 2.0**squarings
+    result = np.eye(len(m))
+    term = np.eye(len(m))
+    for k in range(1, 14):
+        term = term @ scaled / k
+        result = result + term
+    for _ in range(squarings):
+        result = result @ result
+    return result
+
+
 def discretise(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
     """Zero-order-hold discretisation of x' = A x + B u over `dt_s` [s]."""
     n, m = b.shape
     block = np.zeros((n + m, n + m))
     block[:n, :n] = a
     block[:n, n:] = b
-    exp = scipy.linalg.expm(block * dt_s)
+    exp = _expm(block * dt_s)
     return exp[:n, :n], exp[:n, n:]
+
+
+def solve_dare(a_d: np.ndarray, b_d: np.ndarray, q: np.ndarray, r: np.ndarray,
+               iterations: int = 60, tolerance: float = 1e-12) -> np.ndarray:
+    """Stabilising solution P of the discrete algebraic Riccati equation, by the
+    structure-preserving doubling algorithm (quadratic convergence; numpy only)."""
+    n = len(a_d)
+    a_k = a_d.copy()
+    g_k = b_d @ np.linalg.solve(r, b_d.T)
+    h_k = q.copy()
+    eye = np.eye(n)
+    for _ in range(iterations):
+        w = np.linalg.inv(eye + g_k @ h_k)
+        a_w = a_k @ w
+        h_next = h_k + a_k.T @ h_k @ w @ a_k
+        g_k = g_k + a_w @ g_k @ a_k.T
+        a_k = a_w @ a_k
+        converged = np.max(np.abs(h_next - h_k)) <= tolerance * max(1.0, np.max(np.abs(h_next)))
+        h_k = 0.5 * (h_next + h_next.T)
+        if converged:
+            return h_k
+    raise BalanceControllerError("the Riccati equation did not converge (unstabilisable?)")
 
 
 def discrete_lqr(a_d: np.ndarray, b_d: np.ndarray, q: np.ndarray, r: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray]:
     """Gain K of u = -K x minimising sum x'Qx + u'Ru, and the closed-loop poles."""
-    p = scipy.linalg.solve_discrete_are(a_d, b_d, q, r)
+    p = solve_dare(a_d, b_d, q, r)
     k = np.linalg.solve(r + b_d.T @ p @ b_d, b_d.T @ p @ a_d)
     return k, np.linalg.eigvals(a_d - b_d @ k)
 
@@ -316,6 +354,8 @@ class BalanceController:
         differential = -float(g.yaw_gain @ np.array([yaw - self._yaw_ref,
                                                      turn_rate - self._turn_ref]))
         torques, currents, saturated = self._currents(total, differential, wheel_rates)
+        limit = c.max_wheel_current_a
+        currents = np.clip(currents, -limit, limit)  # rounding of the saturated branches
         self._was_saturated = saturated
         return BalanceOutput(currents, torques, pitch, pitch_rate, p.equilibrium_pitch_rad,
                              estimate.gyro_bias_rad_s, speed, turn_rate, self._speed_ref,

@@ -85,6 +85,7 @@ CONFIG_DESCRIPTIONS = {
 
 
 _PENDING_MAX = 16
+_RESTART_NS = 500_000_000  # stamps this far back: the sensors' clock restarted
 
 
 def _stamp_s(stamp) -> float:
@@ -193,7 +194,11 @@ class BalanceNode(Node):
         for pending in (self._pending_imu, self._pending_joints):  # older halves are lost
             for stale in [k for k in pending if k < stamp_ns]:
                 del pending[stale]
-        if self._last_pair_ns is not None and stamp_ns <= self._last_pair_ns:
+        if self._last_pair_ns is not None and stamp_ns < self._last_pair_ns - _RESTART_NS:
+            self.get_logger().info("sensor time jumped back (simulator reset?): controller reset")
+            self.controller.reset()
+            self._last_pair_ns = None
+        elif self._last_pair_ns is not None and stamp_ns <= self._last_pair_ns:
             return  # out of order: a newer sample already ran
         elapsed_s = None if self._last_pair_ns is None else (stamp_ns - self._last_pair_ns) * 1e-9
         self._last_pair_ns = stamp_ns

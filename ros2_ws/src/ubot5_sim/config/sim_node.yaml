@@ -16,3 +16,4 @@ sim_node:
     world_frame_id: world
     wall_thickness_m: 0.05
     wall_height_m: 0.8
+    lockstep_timeout_s: 0.0      # > 0: wait for the controller's current command each sample (tests)

@@ -66,6 +66,9 @@ class SimNode(Node):
         self._lock = threading.Lock()
         self._throttle = KeyedThrottle(interval_s=2.0)
         self._running = True
+        # Lockstep (tests on a loaded machine): the newest current command's stamp [ns].
+        self._command_stamp_ns = -1
+        self._command_arrived = threading.Condition()
         self._names = list(self.sim.joint_names)
 
         self._joint_state_msg = self._joint_msg(Time())
@@ -144,6 +147,12 @@ class SimNode(Node):
             "wall_thickness_m": declare("wall_thickness_m", 0.05, "default wall thickness [m]",
                                         0.001, 1.0),
             "wall_height_m": declare("wall_height_m", 0.8, "default wall height [m]", 0.01, 3.0),
+            "lockstep_timeout_s": declare(
+                "lockstep_timeout_s", 0.0,
+                "0: free-running. > 0: after each sensor publication wait up to this long "
+                "(wall time) for a joint_current_commands message stamped with that sample "
+                "before stepping on, as if the controller were never late (for tests of a "
+                "current-controlled loop on a loaded machine) [s]", 0.0, 10.0),
         }
         if p["publish_rate_hz"] > p["physics_rate_hz"]:
             raise ValueError("publish_rate_hz must not exceed physics_rate_hz")
@@ -170,10 +179,18 @@ class SimNode(Node):
             for text in timeouts:
                 self._warn(text)
             publishes += 1
+            if self._params["lockstep_timeout_s"] > 0:
+                self._wait_for_command(round(now_s * 1e9))
             pacer.wait(now_s)
             text = report.update(now_s)
             if text:
                 self.get_logger().info(text)
+
+    def _wait_for_command(self, stamp_ns: int) -> None:
+        with self._command_arrived:
+            self._command_arrived.wait_for(lambda: self._command_stamp_ns >= stamp_ns
+                                           or not self._running,
+                                           timeout=self._params["lockstep_timeout_s"])
 
     def _joint_msg(self, stamp: Time, position=None, velocity=None, effort=None,
                    msg: JointState | None = None) -> JointState:
@@ -272,6 +289,12 @@ class SimNode(Node):
 
     def _on_current_command(self, msg: JointState) -> None:
         self._command(self.sim.command_currents, msg.name, msg.effort)
+        if self._params["lockstep_timeout_s"] > 0:
+            with self._command_arrived:
+                stamp = msg.header.stamp
+                self._command_stamp_ns = max(self._command_stamp_ns,
+                                             stamp.sec * 1_000_000_000 + stamp.nanosec)
+                self._command_arrived.notify_all()
 
     def _on_cmd_vel(self, msg: Twist) -> None:
         self._command(self.sim.command_base_velocity, msg.linear.x, msg.angular.z)
@@ -350,6 +373,8 @@ class SimNode(Node):
 
     def shutdown(self) -> None:
         self._running = False
+        with self._command_arrived:
+            self._command_arrived.notify_all()
         self._thread.join(timeout=2.0)
         self.sim.close()
 
