@@ -1,7 +1,7 @@
 # Parameters of ubot5_sim's sim_node (ros2 run ubot5_sim sim_node --ros-args --params-file ...).
 sim_node:
   ros__parameters:
-    mode: stand                  # stand: base held fixed (balancing comes in a later issue)
+    mode: stand                  # stand: base held fixed; drive: on wheels + casters; balance
     seed: 0                      # draws this robot's hardware errors (gain errors, friction)
     physics_rate_hz: 2000.0      # physics and on-board servo rate [Hz]
     publish_rate_hz: 500.0       # /joint_states, /motor_currents, /odom, /clock [Hz]
@@ -12,6 +12,8 @@ sim_node:
     cmd_vel_timeout_s: 0.5
     base_frame_id: base_link
     odom_frame_id: odom
+    imu_frame_id: imu_link
     world_frame_id: world
     wall_thickness_m: 0.05
     wall_height_m: 0.8
+    lockstep_timeout_s: 0.0      # > 0: wait for the controller's current command each sample (tests)

@@ -4,11 +4,14 @@ Topics (names relative, so namespaces and remapping work):
   joint_states      sensor_msgs/JointState  encoder position [rad] and velocity [rad/s]
   motor_currents    sensor_msgs/JointState  effort = measured motor current [A]
   odom              nav_msgs/Odometry       from the wheel encoders
+  imu               sensor_msgs/Imu         chassis accelerometer [m/s^2] and gyroscope [rad/s]
+                                            (no orientation: orientation_covariance[0] = -1)
   /clock            rosgraph_msgs/Clock     simulated time
   joint_position_commands  sensor_msgs/JointState (name, position [rad], optional velocity)
   joint_current_commands   sensor_msgs/JointState (name, effort = current reference [A])
-  cmd_vel           geometry_msgs/Twist
-  /sim/truth/...    ground truth for scoring only
+  cmd_vel           geometry_msgs/Twist (modes stand and drive)
+  /sim/truth/...    ground truth for scoring only; /sim/truth/base_pose (nav_msgs/Odometry):
+                    base_link in the world frame, twist in base_link axes
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 from ubot5_interfaces.srv import ApplyEndpointForce, RemoveObjects, SpawnBucket, SpawnWalls
 from ubot5_node_support.log_throttle import KeyedThrottle
@@ -63,6 +66,9 @@ class SimNode(Node):
         self._lock = threading.Lock()
         self._throttle = KeyedThrottle(interval_s=2.0)
         self._running = True
+        # Lockstep (tests on a loaded machine): the newest current command's stamp [ns].
+        self._command_stamp_ns = -1
+        self._command_arrived = threading.Condition()
         self._names = list(self.sim.joint_names)
 
         self._joint_state_msg = self._joint_msg(Time())
@@ -75,6 +81,10 @@ class SimNode(Node):
         self._current_pub = self.create_publisher(JointState, "motor_currents",
                                                   qos_profile_sensor_data)
         self._odom_pub = self.create_publisher(Odometry, "odom", qos_profile_sensor_data)
+        self._imu_msg = Imu()
+        self._imu_msg.header.frame_id = p["imu_frame_id"]
+        self._imu_msg.orientation_covariance[0] = -1.0
+        self._imu_pub = self.create_publisher(Imu, "imu", qos_profile_sensor_data)
         self._clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
         self._truth_current_pub = self.create_publisher(JointState, "/sim/truth/motor_currents", 10)
         self._truth_force_pubs = {
@@ -86,7 +96,8 @@ class SimNode(Node):
                                  COMMAND_QOS)
         self.create_subscription(JointState, "joint_current_commands", self._on_current_command,
                                  COMMAND_QOS)
-        self.create_subscription(Twist, "cmd_vel", self._on_cmd_vel, COMMAND_QOS)
+        if p["mode"] != "balance":  # balancing, cmd_vel is the balance controller's input
+            self.create_subscription(Twist, "cmd_vel", self._on_cmd_vel, COMMAND_QOS)
         self.create_service(ApplyEndpointForce, "/sim/apply_endpoint_force", self._on_apply_force)
         self.create_service(SpawnWalls, "/sim/spawn_walls", self._on_spawn_walls)
         self.create_service(SpawnBucket, "/sim/spawn_bucket", self._on_spawn_bucket)
@@ -104,7 +115,10 @@ class SimNode(Node):
         declare = functools.partial(declare_described, self)
 
         p = {
-            "mode": declare("mode", "stand", "stand: base held fixed (thesis grasp set-up)"),
+            "mode": declare("mode", "stand",
+                            "stand: base held fixed (thesis grasp set-up); drive: free on its "
+                            "wheels and casters, cmd_vel drives the wheels; balance: on its two "
+                            "wheels, which take current commands (balance controller)"),
             "seed": declare("seed", 0, "seed of this robot's hardware errors"),
             "physics_rate_hz": declare("physics_rate_hz", 2000.0,
                                        "physics and servo rate [Hz]", 1000.0, 20000.0),
@@ -128,10 +142,17 @@ class SimNode(Node):
                 0.0, 3600.0),
             "base_frame_id": declare("base_frame_id", "base_link", "robot base frame (REP 105)"),
             "odom_frame_id": declare("odom_frame_id", "odom", "odometry frame (REP 105)"),
+            "imu_frame_id": declare("imu_frame_id", "imu_link", "frame of the imu readings"),
             "world_frame_id": declare("world_frame_id", "world", "ground-truth world frame"),
             "wall_thickness_m": declare("wall_thickness_m", 0.05, "default wall thickness [m]",
                                         0.001, 1.0),
             "wall_height_m": declare("wall_height_m", 0.8, "default wall height [m]", 0.01, 3.0),
+            "lockstep_timeout_s": declare(
+                "lockstep_timeout_s", 0.0,
+                "0: free-running. > 0: after each sensor publication wait up to this long "
+                "(wall time) for a joint_current_commands message stamped with that sample "
+                "before stepping on, as if the controller were never late (for tests of a "
+                "current-controlled loop on a loaded machine) [s]", 0.0, 10.0),
         }
         if p["publish_rate_hz"] > p["physics_rate_hz"]:
             raise ValueError("publish_rate_hz must not exceed physics_rate_hz")
@@ -158,10 +179,18 @@ class SimNode(Node):
             for text in timeouts:
                 self._warn(text)
             publishes += 1
+            if self._params["lockstep_timeout_s"] > 0:
+                self._wait_for_command(round(now_s * 1e9))
             pacer.wait(now_s)
             text = report.update(now_s)
             if text:
                 self.get_logger().info(text)
+
+    def _wait_for_command(self, stamp_ns: int) -> None:
+        with self._command_arrived:
+            self._command_arrived.wait_for(lambda: self._command_stamp_ns >= stamp_ns
+                                           or not self._running,
+                                           timeout=self._params["lockstep_timeout_s"])
 
     def _joint_msg(self, stamp: Time, position=None, velocity=None, effort=None,
                    msg: JointState | None = None) -> JointState:
@@ -186,8 +215,18 @@ class SimNode(Node):
         self._current_pub.publish(self._joint_msg(stamp, effort=self.sim.measured_currents_a(),
                                                   msg=self._current_msg))
         self._odom_pub.publish(self._odom_msg(stamp))
+        self._imu_pub.publish(self._imu_reading_msg(stamp))
         self._clock_msg.clock = stamp
         self._clock_pub.publish(self._clock_msg)
+
+    def _imu_reading_msg(self, stamp: Time) -> Imu:
+        reading = self.sim.imu_reading()
+        msg = self._imu_msg
+        msg.header.stamp = stamp
+        a, w = msg.linear_acceleration, msg.angular_velocity
+        a.x, a.y, a.z = reading.linear_acceleration_m_s2.tolist()
+        w.x, w.y, w.z = reading.angular_velocity_rad_s.tolist()
+        return msg
 
     def _odom_msg(self, stamp: Time) -> Odometry:
         odom = self.sim.odometry
@@ -221,6 +260,11 @@ class SimNode(Node):
          pose.pose.pose.position.z) = position.tolist()
         (pose.pose.pose.orientation.x, pose.pose.pose.orientation.y,
          pose.pose.pose.orientation.z, pose.pose.pose.orientation.w) = orientation.tolist()
+        linear_world, angular_world = self.sim.world.base_velocity()
+        (pose.twist.twist.linear.x, pose.twist.twist.linear.y,
+         pose.twist.twist.linear.z) = (world_from_base.T @ linear_world).tolist()
+        (pose.twist.twist.angular.x, pose.twist.twist.angular.y,
+         pose.twist.twist.angular.z) = (world_from_base.T @ angular_world).tolist()
         self._truth_pose_pub.publish(pose)
 
     # Commands -------------------------------------------------------------------------------
@@ -245,6 +289,12 @@ class SimNode(Node):
 
     def _on_current_command(self, msg: JointState) -> None:
         self._command(self.sim.command_currents, msg.name, msg.effort)
+        if self._params["lockstep_timeout_s"] > 0:
+            with self._command_arrived:
+                stamp = msg.header.stamp
+                self._command_stamp_ns = max(self._command_stamp_ns,
+                                             stamp.sec * 1_000_000_000 + stamp.nanosec)
+                self._command_arrived.notify_all()
 
     def _on_cmd_vel(self, msg: Twist) -> None:
         self._command(self.sim.command_base_velocity, msg.linear.x, msg.angular.z)
@@ -323,6 +373,8 @@ class SimNode(Node):
 
     def shutdown(self) -> None:
         self._running = False
+        with self._command_arrived:
+            self._command_arrived.notify_all()
         self._thread.join(timeout=2.0)
         self.sim.close()
 

@@ -18,11 +18,13 @@ from ubot5_description.paths import urdf_path as default_urdf_path
 from ubot5_sim.current_sensing import CurrentSenseBank
 from ubot5_sim.friction import transmission_torques
 from ubot5_sim.hardware_truth import HardwareTruth, draw_hardware_truth, load_truth_config
+from ubot5_sim.imu import ImuReading, SimulatedImu, draw_imu_truth
 from ubot5_sim.odometry import DiffDriveOdometry
 from ubot5_sim.pybullet_world import END_EFFECTOR_LINKS, PyBulletWorld, WallSegment, WorldError
 from ubot5_sim.servo import MotorServo, ServoMode
 
 WHEEL_JOINTS = ("left_wheel_joint", "right_wheel_joint")
+IMU_LINK = "imu_link"
 
 
 class SimCommandError(ValueError):
@@ -31,7 +33,12 @@ class SimCommandError(ValueError):
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Simulator settings. Rates in [Hz], times in [s]."""
+    """Simulator settings. Rates in [Hz], times in [s].
+
+    `mode`: "stand" (base held fixed in a stand), "drive" (free on its wheels, casters keep it
+    from pitching over, wheels follow `command_base_velocity`) or "balance" (free on its two
+    wheels, which take current commands; the casters retract on the first wheel current).
+    """
 
     physics_rate_hz: float = 2000.0
     mode: str = "stand"
@@ -89,6 +96,9 @@ class Ubot5Simulator:
         self.truth: HardwareTruth = draw_hardware_truth(seed, self.table, self._truth_config)
         self._rng = np.random.default_rng(seed + 1_000_003)
         self.sensing = CurrentSenseBank(self.truth, self.table, self._rng)
+        imu_rng = np.random.default_rng(seed + 2_000_003)
+        self.imu = SimulatedImu(draw_imu_truth(self._truth_config, imu_rng),
+                                self.world.link_position_in_base(IMU_LINK), imu_rng)
         self.servo = MotorServo(self.table)
         self.time_s = 0.0
         self.steps = 0
@@ -106,6 +116,7 @@ class Ubot5Simulator:
         self._endpoint_forces: dict[str, _EndpointForce] = {}
         self.odometry.reset()
         self.odometry.update(self._q[self._wheel_idx[0]], self._q[self._wheel_idx[1]], 0.0)
+        self._update_imu(0.0)
         self.timeouts: list[str] = []
 
     def reset(self, seed: int | None = None) -> None:
@@ -135,6 +146,13 @@ class Ubot5Simulator:
         self.sensing.update_thermal(self.true_current_a, count * self.dt_s)
         self.odometry.update(self._q[self._wheel_idx[0]], self._q[self._wheel_idx[1]],
                              count * self.dt_s)
+        self._update_imu(count * self.dt_s)
+
+    def _update_imu(self, elapsed_s: float) -> None:
+        if self.config.mode == "stand" and elapsed_s > 0:
+            return  # the base is fixed: the IMU's inputs never change
+        linear, angular = self.world.base_velocity()
+        self.imu.update(self.world.rotation_world_from_base(), linear, angular, elapsed_s)
 
     def _check_timeouts(self) -> None:
         """Once per `step()` call: stale current commands and cmd_vel fall back to holding."""
@@ -169,6 +187,11 @@ class Ubot5Simulator:
         """Motor currents as the H-bridge current sense and 12-bit ADC report them [A]."""
         return self.sensing.read(self.true_current_a)
 
+    def imu_reading(self) -> ImuReading:
+        """The chassis IMU: specific force [m/s^2] (averaged over the last step() call) and
+        angular velocity [rad/s], imu_link axes, with this robot's biases and noise."""
+        return self.imu.read()
+
     # Commands -------------------------------------------------------------------------------
     def _joint_index(self, name: str) -> int:
         try:
@@ -177,7 +200,8 @@ class Ubot5Simulator:
             raise SimCommandError(f"unknown joint '{name}' (known: {', '.join(self.joint_names)})"
                                   ) from exc
 
-    def _checked(self, names, values, what: str) -> tuple[np.ndarray, np.ndarray]:
+    def _checked(self, names, values, what: str, wheels_allowed: bool = False
+                 ) -> tuple[np.ndarray, np.ndarray]:
         names = list(names)
         values = np.asarray(values, dtype=float)
         if values.ndim != 1 or len(names) != len(values):
@@ -189,7 +213,9 @@ class Ubot5Simulator:
         if not np.all(np.isfinite(values)):
             raise SimCommandError(f"{what}: NaN or Inf values rejected")
         idx = np.array([self._joint_index(n) for n in names])
-        if any(self.joint_names[i] in WHEEL_JOINTS for i in idx):
+        if not wheels_allowed and any(self.joint_names[i] in WHEEL_JOINTS for i in idx):
+            if self.config.mode == "balance":
+                raise SimCommandError(f"{what}: in balance mode the wheels take current commands")
             raise SimCommandError(f"{what}: wheels are commanded through cmd_vel")
         return idx, values
 
@@ -212,9 +238,14 @@ class Ubot5Simulator:
         """Current (torque) mode; references beyond the servo's current limit are clipped.
 
         The joints return to position hold unless commands keep arriving
-        (`current_command_timeout_s`).
+        (`current_command_timeout_s`). In balance mode the wheels take current commands too
+        and the first one retracts the casters.
         """
-        idx, i_ref = self._checked(names, currents_a, "current command")
+        idx, i_ref = self._checked(names, currents_a, "current command",
+                                   wheels_allowed=self.config.mode == "balance")
+        if self.world.casters_down and any(i in self._wheel_idx for i in idx) and (
+                self.config.mode == "balance"):
+            self.world.retract_casters()
         limit = self.servo.current_limit_a[idx]
         self.servo.set_current(idx, np.clip(i_ref, -limit, limit))
         self._last_current_command_s[idx] = self.time_s
@@ -222,7 +253,13 @@ class Ubot5Simulator:
                 for i, c, lim in zip(idx, i_ref, limit) if abs(c) > lim]
 
     def command_base_velocity(self, linear_m_s: float, angular_rad_s: float) -> list[str]:
-        """Body twist for the wheels' velocity servos, held for `cmd_vel_timeout_s`."""
+        """Body twist for the wheels' velocity servos, held for `cmd_vel_timeout_s`.
+
+        Not in balance mode, where the balance controller drives the wheels' currents.
+        """
+        if self.config.mode == "balance":
+            raise SimCommandError("cmd_vel: in balance mode the wheels take current commands "
+                                  "(from the balance controller)")
         if not (math.isfinite(linear_m_s) and math.isfinite(angular_rad_s)):
             raise SimCommandError("cmd_vel: NaN or Inf rejected")
         left, right = self.odometry.wheel_velocities_for(linear_m_s, angular_rad_s)
