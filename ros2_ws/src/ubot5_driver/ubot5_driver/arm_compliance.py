@@ -94,8 +94,16 @@ class ComplianceConfig:
     current_limit_fraction: float = 1.0
     # The motor servo's position gains (tilt, pan, twist, elbow) [A/rad] (servo_gains.yaml).
     hold_stiffness_a_per_rad: tuple = (120.0, 150.0, 80.0, 120.0)
-    # Compensate this fraction of the calibrated static friction in the spring's direction.
-    friction_compensation_fraction: float = 0.0
+    # Friction compensation: at rest this fraction of the calibrated static friction in the
+    # direction the spring torque pushes, while moving `coulomb_compensation_fraction` of it
+    # in the direction of motion (keep it below the kinetic/static ratio: no negative
+    # friction).
+    friction_compensation_fraction: float = 0.9
+    coulomb_compensation_fraction: float = 0.6
+    # A joint moves above this speed [rad/s]; one that stopped less than `motion_memory_s`
+    # ago is taken to go on the way it moved [s].
+    moving_velocity_rad_s: float = 0.003
+    motion_memory_s: float = 0.2
     direction_torque_nm: float = 0.05
     workspace_margin_m: float = 0.01
     min_reach_m: float = 0.08
@@ -110,10 +118,11 @@ class ComplianceConfig:
                                   f"{self.gravity_source!r}")
         for name in ("equilibrium_speed_m_s", "endpoint_speed_m_s", "endpoint_time_constant_s",
                      "target_tolerance_m", "watchdog_timeout_s", "current_limit_fraction",
-                     "direction_torque_nm"):
+                     "moving_velocity_rad_s", "direction_torque_nm"):
             _finite_positive(getattr(self, name), name)
         for name in ("null_space_gain_per_s", "jacobian_damping_m", "blend_s",
-                     "friction_compensation_fraction", "workspace_margin_m", "min_reach_m",
+                     "friction_compensation_fraction", "coulomb_compensation_fraction",
+                     "motion_memory_s", "workspace_margin_m", "min_reach_m",
                      "end_effector_radius_m"):
             _finite_positive(getattr(self, name), name, allow_zero=True)
         if not math.isfinite(self.floor_z_m):
@@ -212,6 +221,8 @@ class ArmComplianceController:
         self._endpoint_speed = self.config.endpoint_speed_m_s
         self._last_update_s: float | None = None
         self._fresh = True
+        self._last_motion_sign = np.zeros(4)
+        self._last_motion_s = np.full(4, -math.inf)
 
     # -- setup -----------------------------------------------------------------------------
     def _joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
@@ -414,21 +425,44 @@ class ArmComplianceController:
         rated = self.config.current_limit_fraction * self.continuous_current_a
         return np.minimum(rated, self.thermal.allowed_current_a())
 
-    def _currents_for(self, tau_total: np.ndarray, tau_drive: np.ndarray,
-                      qd: np.ndarray) -> np.ndarray:
-        """Currents for joint torques, driving vs back-driven by the joints' motion."""
-        moving = np.abs(qd) >= self.motor.rest_velocity_rad_s
-        i_plus = self.motor.currents_for_torques_a(tau_total, np.ones(4), mode="auto")
-        i_minus = self.motor.currents_for_torques_a(tau_total, -np.ones(4), mode="auto")
-        w_plus = 0.5 * (1.0 + np.tanh(tau_drive / self.config.direction_torque_nm))
-        w_plus = np.where(moving, (qd > 0).astype(float), w_plus)
+    def _motion_direction(self, now_s: float, qd: np.ndarray, tau_spring: np.ndarray
+                          ) -> tuple[np.ndarray, np.ndarray]:
+        """Per joint: the direction it moves or is about to move (-1..1, smooth near 0 spring
+        torque) and whether that comes from motion (moving or just stopped)."""
+        c = self.config
+        moving = np.abs(qd) >= c.moving_velocity_rad_s
+        self._last_motion_sign = np.where(moving, np.sign(qd), self._last_motion_sign)
+        self._last_motion_s = np.where(moving, now_s, self._last_motion_s)
+        recent = (now_s - self._last_motion_s) < c.motion_memory_s
+        spring = np.tanh(tau_spring / c.direction_torque_nm)
+        return np.where(recent, self._last_motion_sign, spring), recent
+
+    def _friction_compensation_nm(self, direction: np.ndarray, from_motion: np.ndarray
+                                  ) -> np.ndarray:
+        c = self.config
+        fraction = np.where(from_motion, c.coulomb_compensation_fraction,
+                            c.friction_compensation_fraction)
+        return fraction * self.stiction_nm * direction
+
+    def _currents_for(self, tau_total: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """Motor currents [A] for joint torques [N m]: eq. 2.1 (I = tau / (Kt Rg Rp eta))
+        where the motor drives the joint's motion, eq. 2.2 (I = tau eta / (Kt Rg Rp)) where
+        the load back-drives it, mixed by the direction (-1..1) of that motion. eta is the
+        calibrated efficiency; the current-sense scale of the calibration is left out: it
+        biases readings, not the servo's current reference."""
+        k = self.motor.torque_per_amp_nm
+        eta = self.motor.efficiency
+        drive = tau_total / (k * eta)
+        back = tau_total * eta / k
+        w_plus = 0.5 * (1.0 + direction)
+        i_plus = np.where(tau_total > 0, drive, back)
+        i_minus = np.where(tau_total < 0, drive, back)
         return w_plus * i_plus + (1.0 - w_plus) * i_minus
 
     def _holding_currents(self, tau: np.ndarray) -> np.ndarray:
         """Centre of the band of currents that hold a load torque at rest [A]."""
-        drive = self.motor.currents_for_torques_a(tau, mode="driving")
-        back = self.motor.currents_for_torques_a(tau, mode="backdriven")
-        return 0.5 * (drive + back)
+        eta = self.motor.efficiency
+        return 0.5 * tau * (1.0 / eta + eta) / self.motor.torque_per_amp_nm
 
     def _compliant(self, now_s, dt, q, qd, x, messages) -> ArmCommand:
         c = self.config
@@ -444,9 +478,8 @@ class ArmComplianceController:
             if profile.done(now_s):
                 self._profile = None
         tau_drive = jac.T @ (f_spring + f_profile)
-        if c.friction_compensation_fraction > 0:
-            tau_drive = tau_drive + (c.friction_compensation_fraction * self.stiction_nm
-                                     * np.tanh(tau_drive / c.direction_torque_nm))
+        direction, from_motion = self._motion_direction(now_s, qd, tau_drive)
+        tau_drive = tau_drive + self._friction_compensation_nm(direction, from_motion)
         if c.gravity_source == "sensed" and self._sensed_gravity_nm is not None:
             tau_gravity = self._sensed_gravity_nm
         else:
@@ -455,7 +488,7 @@ class ArmComplianceController:
                                 "using the model")
             tau_gravity = self.model.gravity_torques_nm(self.arm)
         tau = tau_gravity + tau_drive
-        requested = self._currents_for(tau, tau_drive, qd)
+        requested = self._currents_for(tau, direction)
         w = self._blend_weight(now_s)
         if w < 1.0:
             requested = w * requested + (1.0 - w) * self._blend_from_a

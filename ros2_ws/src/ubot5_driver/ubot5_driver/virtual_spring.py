@@ -31,8 +31,8 @@ class SpringGains:
     radial_stiffness_n_per_m: float = 250.0
     vertical_stiffness_up_n_per_m: float = 250.0
     vertical_stiffness_down_n_per_m: float = 800.0
-    horizontal_damping_n_s_per_m: float = 12.0
-    vertical_damping_n_s_per_m: float = 12.0
+    horizontal_damping_n_s_per_m: float = 25.0
+    vertical_damping_n_s_per_m: float = 25.0
     max_force_n: float = 25.0
 
     def __post_init__(self):
