@@ -24,6 +24,7 @@ setup(
         "console_scripts": [
             "posture_player = ubot5_driver.posture_player:main",
             "motor_interface_node = ubot5_driver.motor_interface_node:main",
+            "compliance_controller_node = ubot5_driver.compliance_controller_node:main",
         ],
     },
 )

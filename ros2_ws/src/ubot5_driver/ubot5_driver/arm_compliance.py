@@ -221,6 +221,7 @@ class ArmComplianceController:
         self._endpoint_speed = self.config.endpoint_speed_m_s
         self._last_update_s: float | None = None
         self._fresh = True
+        self._drawn_current_a: np.ndarray | None = None
         self._last_motion_sign = np.zeros(4)
         self._last_motion_s = np.full(4, -math.inf)
 
@@ -364,7 +365,9 @@ class ArmComplianceController:
             self._q, self._qd = q, qd
         q, qd = self._q, (self._qd if fresh else np.zeros(4))
         self.model.update(self.joint_names, q, qd)
+        self._drawn_current_a = None
         if measured is not None:
+            self._drawn_current_a = measured / self.motor.current_scale
             self.thermal.update(np.abs(measured), max(dt, 1e-6))
             sensed = self.motor.joint_torques_nm(measured, mode="backdriven")
             if self._sensed_torque_nm is None:
@@ -523,7 +526,10 @@ class ArmComplianceController:
             command = self._q_command
         command = np.clip(command, self.lower_limits_rad, self.upper_limits_rad)
         servo_current = kp * (command - q)
-        self._last_current_a = servo_current
+        # What the servo draws: the measured currents (whoever set its references), else
+        # the position-gain estimate.
+        self._last_current_a = (servo_current if self._drawn_current_a is None
+                                else self._drawn_current_a)
         torque = self.motor.joint_torques_nm(servo_current, mode="driving")
         equilibrium = self._equilibrium.position_m if self._equilibrium is not None else x
         target = (self._endpoint_target if mode == "endpoint" and self._endpoint_target
