@@ -97,8 +97,35 @@ def test_fixture_force_deflects_compliant_arm_by_f_over_k(sim, probe, controller
     assert normal @ direction > 0.8, normal
     back = _settled_state(probe, 1.5)
     assert np.linalg.norm(_endpoint(back) - start) < 0.6 * expected
+    _push_with_force_profile(probe, back)
     hold = probe.call(SetControlMode, "/right_arm/set_control_mode",
                       SetControlMode.Request(mode="hold"))
     assert hold.success
     assert _settled_state(probe, 0.3).mode == "hold"
     assert controller.alive()
+
+
+def _push_with_force_profile(probe, rest):
+    """The ApplyForceProfile action: a 6 N push along -y (away from the body for the right
+    arm) held 0.4 s moves the end-effector that way."""
+    from conftest import ActionSide
+    from geometry_msgs.msg import Vector3
+    from ubot5_interfaces.action import ApplyForceProfile
+
+    side = ActionSide(probe, ApplyForceProfile, "/right_arm/apply_force_profile")
+    try:
+        assert side.client.wait_for_server(timeout_sec=10.0)
+        goal = ApplyForceProfile.Goal(direction=Vector3(x=0.0, y=-1.0, z=0.0), magnitude_n=6.0,
+                                      ramp_s=0.2, hold_s=0.4)
+        handle = side.wait(side.client.send_goal_async(goal), 10.0, "goal")
+        assert handle.accepted
+        result = side.wait(handle.get_result_async(), 20.0, "force profile").result
+    finally:
+        side.close()
+    assert result.success, result.message
+    start = np.array([result.endpoint_position_start.x, result.endpoint_position_start.y,
+                      result.endpoint_position_start.z])
+    peak = np.array([result.endpoint_position_peak.x, result.endpoint_position_peak.y,
+                     result.endpoint_position_peak.z])
+    print(f"force profile: pushed {1000 * (start[1] - peak[1]):.1f} mm along -y")
+    assert start[1] - peak[1] > 0.005
