@@ -13,11 +13,13 @@ from ubot5_interfaces.srv import ApplyEndpointForce, SetControlMode
 
 RADIAL_STIFFNESS_N_PER_M = 250.0
 FORCE_N = 8.0
-# Stated tolerance: the simulated joints' static friction (about 3 N at the end-effector,
-# compensated in part by the controller) and the gearboxes' efficiency band leave the arm
-# resting anywhere in a band of a few newtons around f / k, so the deflection along the force
-# must lie within 40 % of f / k; the experiment measures the stiffness from loading ramps.
-TOLERANCE = 0.4
+FORCE_STEPS = 8
+# Stated tolerance: the simulated joints' static friction (2-3 N at the end-effector sideways
+# before the arm moves, compensated in part by the controller) leaves a loaded arm resting
+# within a band of about +-1 N around f / k, and DDS latency on a loaded machine adds to it, so
+# the deflection along the force must lie within 30 % of f / k; the experiment measures the
+# stiffness itself (within 4 %) from loading ramps in-process.
+TOLERANCE = 0.3
 
 
 @pytest.fixture(scope="module")
@@ -48,10 +50,22 @@ def _endpoint(msg) -> np.ndarray:
     return np.array([p.x, p.y, p.z])
 
 
-def _settled_state(probe, seconds: float = 0.3):
-    time.sleep(seconds)
-    probe.clear("/right_arm/compliance_state")
-    return probe.wait_for("/right_arm/compliance_state", count=20)[-1]
+def _stamp_s(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def _settled_state(probe, seconds: float = 0.3, wall_timeout_s: float = 60.0):
+    """The arm's state after `seconds` of simulated time (the simulator may run well below
+    real time on a loaded machine)."""
+    topic = "/right_arm/compliance_state"
+    start = _stamp_s(probe.wait_for(topic)[-1])
+    deadline = time.monotonic() + wall_timeout_s
+    while time.monotonic() < deadline:
+        last = probe.messages(topic)[-1]
+        if _stamp_s(last) >= start + seconds:
+            return last
+        time.sleep(0.02)
+    raise AssertionError(f"simulated time did not advance {seconds} s in {wall_timeout_s} s")
 
 
 def _bumper_posture() -> dict:
@@ -65,7 +79,7 @@ def test_fixture_force_deflects_compliant_arm_by_f_over_k(sim, probe, controller
     pub = probe.publisher(JointState, "/joint_position_commands")
     time.sleep(0.3)
     pub.publish(JointState(name=list(posture), position=list(posture.values())))
-    time.sleep(1.0)
+    _settled_state(probe, 1.0)
     answer = probe.call(SetControlMode, "/right_arm/set_control_mode",
                         SetControlMode.Request(mode="compliant"))
     assert answer.success, answer.message
@@ -77,11 +91,15 @@ def test_fixture_force_deflects_compliant_arm_by_f_over_k(sim, probe, controller
     start = _endpoint(rest)
     probe.clear("/contact_events")
     direction = np.array([0.0, -1.0, 0.0])  # a bump from the side
-    request = ApplyEndpointForce.Request(arm="right", frame_id="base_link", enable=True)
-    request.force_n.x, request.force_n.y, request.force_n.z = (FORCE_N * direction).tolist()
-    assert probe.call(ApplyEndpointForce, "/sim/apply_endpoint_force", request).success
     try:
-        loaded = _settled_state(probe, 1.5)
+        # A staircase up to the load (quasi-static, as the experiment's ramps), then a rest.
+        for step in range(1, FORCE_STEPS + 1):
+            request = ApplyEndpointForce.Request(arm="right", frame_id="base_link", enable=True)
+            force = FORCE_N * step / FORCE_STEPS * direction
+            request.force_n.x, request.force_n.y, request.force_n.z = force.tolist()
+            assert probe.call(ApplyEndpointForce, "/sim/apply_endpoint_force", request).success
+            _settled_state(probe, 0.1)
+        loaded = _settled_state(probe, 0.8)
     finally:
         probe.call(ApplyEndpointForce, "/sim/apply_endpoint_force",
                    ApplyEndpointForce.Request(arm="right", enable=False))
@@ -119,7 +137,7 @@ def _push_with_force_profile(probe, rest):
                                       ramp_s=0.2, hold_s=0.4)
         handle = side.wait(side.client.send_goal_async(goal), 10.0, "goal")
         assert handle.accepted
-        result = side.wait(handle.get_result_async(), 20.0, "force profile").result
+        result = side.wait(handle.get_result_async(), 60.0, "force profile").result
     finally:
         side.close()
     assert result.success, result.message

@@ -35,7 +35,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallb
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from ubot5_interfaces.action import ApplyForceProfile
 from ubot5_interfaces.msg import ComplianceState, ContactEvent
@@ -55,8 +55,13 @@ from ubot5_driver.gain_calibration import GainCalibrationError, default_gains_pa
 from ubot5_driver.virtual_spring import SpringGains
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# Sensor data, newest sample only: a cycle that runs late works on the latest state, not on a
+# queue of old ones (latency destabilises the springs).
+LATEST_SENSOR_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 EVENT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 POLL_S = 0.02
+PAIR_TOLERANCE_S = 0.005  # joint states and currents this far apart still make a pair [s]
+SENSOR_STALL_S = 5.0  # a force profile aborts when the sensor time stands still this long
 _NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?")
 
 
@@ -121,9 +126,9 @@ class ComplianceControllerNode(Node):
         sensors = MutuallyExclusiveCallbackGroup()
         self._requests = ReentrantCallbackGroup()
         self.create_subscription(JointState, "joint_states", self._on_joint_states,
-                                 qos_profile_sensor_data, callback_group=sensors)
+                                 LATEST_SENSOR_QOS, callback_group=sensors)
         self.create_subscription(JointState, "motor_currents", self._on_motor_currents,
-                                 qos_profile_sensor_data, callback_group=sensors)
+                                 LATEST_SENSOR_QOS, callback_group=sensors)
         for arm in self._arms.values():
             arm.state_pub = self.create_publisher(ComplianceState, f"{arm.ns}/compliance_state",
                                                   10)
@@ -327,13 +332,15 @@ class ComplianceControllerNode(Node):
         self._try_pair()
 
     def _try_pair(self) -> None:
-        """Run a control cycle on each joint_states / motor_currents pair (same stamp)."""
+        """Run a control cycle on each new joint_states sample with motor currents at most
+        PAIR_TOLERANCE_S apart (the same sample, or its neighbour when one was dropped)."""
         with self._input_lock:
             js, mc = self._latest_js, self._latest_mc
             if js is None or mc is None:
                 return
             t_s = _stamp_s(js.header.stamp)
-            if t_s != _stamp_s(mc.header.stamp) or t_s == self._js_stamp_s:
+            if (abs(t_s - _stamp_s(mc.header.stamp)) > PAIR_TOLERANCE_S
+                    or t_s == self._js_stamp_s):
                 return
             if self._js_stamp_s is not None and t_s < self._js_stamp_s - 1.0:
                 self.get_logger().info("sensor time went backwards (simulator reset?)")
@@ -551,7 +558,7 @@ class ComplianceControllerNode(Node):
             result.endpoint_position_start = _point(last.endpoint_position_m)
         peak = None
         outcome = "done"
-        wall_deadline = time.monotonic() + 3.0 * (profile.end_s - profile.start_s) + 10.0
+        last_stamp, last_progress_wall = last.stamp_s, time.monotonic()
         try:
             while rclpy.ok(context=self.context):
                 time.sleep(POLL_S)
@@ -573,8 +580,10 @@ class ComplianceControllerNode(Node):
                     peak = cmd.endpoint_position_m
                 if not active:
                     break
-                if time.monotonic() > wall_deadline:
-                    outcome = "sensor time did not advance enough to finish"
+                if cmd.stamp_s != last_stamp:
+                    last_stamp, last_progress_wall = cmd.stamp_s, time.monotonic()
+                elif time.monotonic() - last_progress_wall > SENSOR_STALL_S:
+                    outcome = f"sensor time stopped for {SENSOR_STALL_S:g} s"
                     with self._lock:
                         arm.controller.cancel_force_profile(cmd.stamp_s)
                     break
