@@ -223,7 +223,9 @@ def test_watchdog_holds_on_stale_inputs_and_resumes(table):
     ctl = _controller(table)
     ctl.update(0.0, BUMPER, np.zeros(4), np.zeros(4))
     ctl.set_mode("compliant")
-    assert ctl.update(DT, BUMPER, np.zeros(4), np.zeros(4)).mode == "compliant"
+    first = ctl.update(DT, BUMPER, np.zeros(4), np.zeros(4))
+    assert first.mode == "compliant"
+    equilibrium = first.equilibrium_m
     stale = ctl.update(0.1, BUMPER, np.zeros(4), np.zeros(4), positions_stamp_s=0.04,
                        currents_stamp_s=0.1)
     assert stale.mode == "hold" and not stale.inputs_fresh
@@ -231,8 +233,12 @@ def test_watchdog_holds_on_stale_inputs_and_resumes(table):
     assert any("stale" in m for m in stale.messages)
     old_currents = ctl.update(0.2, BUMPER, np.zeros(4), np.zeros(4), currents_stamp_s=0.1)
     assert old_currents.mode == "hold"
-    back = ctl.update(0.21, BUMPER, np.zeros(4), np.zeros(4))
+    pushed = BUMPER + [0.0, -0.1, 0.0, 0.0]  # the arm was pushed while the inputs were stale
+    back = ctl.update(0.21, pushed, np.zeros(4), np.zeros(4))
     assert back.mode == "compliant" and back.inputs_fresh
+    # it resumes with the equilibrium it had, so the spring pulls the arm back
+    np.testing.assert_allclose(back.equilibrium_m, equilibrium, atol=1e-12)
+    assert np.linalg.norm(back.deflection_m) > 0.01
 
 
 def test_bad_input_and_targets_are_rejected(table):

@@ -222,6 +222,7 @@ class ArmComplianceController:
         self._last_update_s: float | None = None
         self._fresh = True
         self._drawn_current_a: np.ndarray | None = None
+        self._watchdog_interrupted = False
         self._last_motion_sign = np.zeros(4)
         self._last_motion_s = np.full(4, -math.inf)
 
@@ -390,10 +391,14 @@ class ArmComplianceController:
             self._equilibrium.set_path(points, speed)
             self._equilibrium_target_pending = None
         wanted = self._requested_mode if fresh else "hold"
+        if not fresh and self._active_mode == "compliant":
+            self._watchdog_interrupted = True  # resume with the equilibrium it had
+        if fresh and self._requested_mode != "compliant":
+            self._watchdog_interrupted = False
         if wanted != self._active_mode:
             self._enter(wanted, q, now_s)
         mode = self._active_mode
-        if mode != "compliant":
+        if mode != "compliant" and not self._watchdog_interrupted:
             self._equilibrium.reset(x, keep_path=True)
         if mode == "compliant":
             return self._compliant(now_s, dt, q, qd, x, messages)
@@ -406,17 +411,20 @@ class ArmComplianceController:
         if mode == "hold":
             self._q_command = q + self._last_current_a / self.hold_stiffness_a_per_rad
         elif mode == "compliant":
-            self.model.update(self.joint_names, q)
-            self._equilibrium.reset(self.model.end_effector_position_base(self.arm),
-                                    keep_path=True)
-            self._sensed_gravity_nm = (None if self._sensed_torque_nm is None
-                                       else self._sensed_torque_nm.copy())
+            if not self._watchdog_interrupted:  # a requested switch starts at the endpoint
+                self.model.update(self.joint_names, q)
+                self._equilibrium.reset(self.model.end_effector_position_base(self.arm),
+                                        keep_path=True)
+                self._sensed_gravity_nm = (None if self._sensed_torque_nm is None
+                                           else self._sensed_torque_nm.copy())
         elif mode == "endpoint":
             self._q_reference = np.clip(q, self.lower_limits_rad, self.upper_limits_rad)
             self._posture = (np.asarray(self.config.posture_rad, float)
                              if self.config.posture_rad is not None else q.copy())
         if mode != "compliant":
             self._profile = None
+        if self._fresh and mode != "hold":
+            self._watchdog_interrupted = False
         self._active_mode = mode
 
     def _blend_weight(self, now_s: float) -> float:
