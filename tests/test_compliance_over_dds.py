@@ -15,12 +15,30 @@ RADIAL_STIFFNESS_N_PER_M = 250.0
 FORCE_N = 8.0
 FORCE_STEPS = 8
 # Stated tolerance: the simulated joints' static friction (2-7 N at the end-effector before
-# the arm moves, compensated in part by the controller) leaves a loaded arm resting within a
-# band of about +-1 N around f / k when loaded slowly; over DDS on a loaded machine stalls of
-# 0.1-0.3 s (the simulator then holds the joints) add transients after which friction can keep
-# the arm off that line (seen: 27-45 mm for 32 mm). So the deflection along the force must lie
-# within 40 % of f / k; the experiment measures the stiffness itself (within 4 %) in-process.
-TOLERANCE = 0.4
+# the arm moves, compensated in part by the controller) leaves a slowly loaded arm resting
+# within about +-1 N of f / k (seen over DDS: 30-32 mm for 32 mm), so the deflection along the
+# force must lie within 30 % of f / k; the experiment measures the stiffness itself (within
+# 4 %) in-process. At full real time on a loaded machine, stalls of the controller's process
+# let the simulator's current commands time out, and friction then leaves 15-60 mm.
+TOLERANCE = 0.3
+
+
+@pytest.fixture(scope="module")
+def sim(probe):
+    """The simulator at half real time: on a loaded machine a full-speed simulator runs on
+    while the controller's process waits for the CPU (its current commands then time out
+    into position holds); at 0.5 it has the slack to stay in step."""
+    proc = NodeProcess(ROOT / "scripts" / "sim.sh", "-p", "seed:=0", "-p",
+                       "real_time_factor:=0.5", log_name="compliance_sim")
+    probe.subscribe(JointState, "/joint_states")
+    try:
+        probe.wait_for("/joint_states", count=10, timeout_s=30.0)
+    except AssertionError:
+        proc.stop()
+        raise AssertionError("simulator did not publish /joint_states:\n" + proc.output()
+                             ) from None
+    yield proc
+    proc.stop()
 
 
 @pytest.fixture(scope="module")
@@ -146,5 +164,6 @@ def _push_with_force_profile(probe, rest):
                       result.endpoint_position_start.z])
     peak = np.array([result.endpoint_position_peak.x, result.endpoint_position_peak.y,
                      result.endpoint_position_peak.z])
-    print(f"force profile: pushed {1000 * (start[1] - peak[1]):.1f} mm along -y")
-    assert start[1] - peak[1] > 0.005
+    pushed = start[1] - peak[1]
+    print(f"force profile: pushed {1000 * pushed:.1f} mm along -y")
+    assert pushed > 0.5 * 6.0 / RADIAL_STIFFNESS_N_PER_M
