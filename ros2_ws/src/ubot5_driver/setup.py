@@ -25,6 +25,7 @@ setup(
             "posture_player = ubot5_driver.posture_player:main",
             "motor_interface_node = ubot5_driver.motor_interface_node:main",
             "balance_node = ubot5_driver.balance_node:main",
+            "compliance_controller_node = ubot5_driver.compliance_controller_node:main",
         ],
     },
 )
