@@ -3,11 +3,21 @@
 <package format="3">
   <name>ubot5_planner</name>
   <version>0.1.0</version>
-  <description>Harmonic-function maze planner and navigator for the uBot-5 (not implemented yet: see issue 6).</description>
+  <description>Harmonic-function maze planner (exact log-space solver, bump ellipses) and the navigator that crosses an unknown maze by touch (thesis chapter 5).</description>
   <maintainer email="maintainers@ubot5-ros.dev">uBot-5 ROS maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>ubot5_interfaces</exec_depend>
+  <exec_depend>ubot5_node_support</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

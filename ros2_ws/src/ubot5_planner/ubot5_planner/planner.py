@@ -1,0 +1,114 @@
+"""The harmonic-function planner, ROS-free: grid, goals and start, bumps in, potential and
+streamline out. The planner node and the in-process maze experiment both drive this class."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ubot5_planner.bump_obstacles import EllipseSizing, contact_in_grid_frame, ellipse_mask
+from ubot5_planner.harmonic_solver import LogPotential, solve_log_potential
+from ubot5_planner.occupancy_grid import GridError, GridGeometry, OccupancyGrid
+from ubot5_planner.potential_field import NoPathError, PotentialField
+
+
+@dataclass
+class Plan:
+    """A streamline from the robot (N x 2 [m], empty when there is no path)."""
+
+    path_m: np.ndarray
+    no_path: bool
+    solve_s: float
+    message: str = ""
+
+
+class HarmonicPlanner:
+    def __init__(self, geometry: GridGeometry | None = None,
+                 sizing: EllipseSizing | None = None):
+        self.sizing = sizing or EllipseSizing()
+        self.grid = OccupancyGrid(geometry or GridGeometry())
+        self._field: PotentialField | None = None
+        self.last_solve_s = 0.0
+        self.bumps: list[tuple[tuple[float, float], tuple[float, float]]] = []
+
+    @property
+    def geometry(self) -> GridGeometry:
+        return self.grid.geometry
+
+    def configure(self, geometry: GridGeometry) -> list[str]:
+        """New grid size/resolution: sensed obstacles cleared, start and goals kept where they
+        still fit; returns what was dropped."""
+        old = self.grid
+        self.grid = OccupancyGrid(geometry)
+        self.bumps.clear()
+        self._field = None
+        dropped = []
+        if old.goals_m:
+            kept = [g for g in old.goals_m if self._fits(g)]
+            dropped += [f"goal {g}" for g in old.goals_m if g not in kept]
+            if kept:
+                self.grid.set_goals(kept)
+        if old.start_m is not None:
+            if self._fits(old.start_m):
+                self.grid.set_start(*old.start_m)
+            else:
+                dropped.append(f"start {old.start_m}")
+        return dropped
+
+    def _fits(self, point) -> bool:
+        try:
+            self.grid.copy().set_goals([point])
+        except GridError:
+            return False
+        return True
+
+    def set_start(self, x_m: float, y_m: float) -> None:
+        self.grid.set_start(x_m, y_m)
+        self._field = None
+
+    def set_goals(self, goals_m) -> None:
+        self.grid.set_goals(goals_m)
+        self._field = None
+
+    def reset(self) -> None:
+        """Forget sensed obstacles (start and goals stay)."""
+        self.grid.clear_sensed()
+        self.bumps.clear()
+        self._field = None
+
+    def insert_obstacle(self, point_m, normal) -> int:
+        """An ellipse at a contact (grid frame); returns the number of free cells it took."""
+        added = self.grid.add_sensed_obstacle(
+            ellipse_mask(self.geometry, point_m, normal, self.sizing))
+        self.bumps.append(((float(point_m[0]), float(point_m[1])),
+                           (float(normal[0]), float(normal[1]))))
+        self._field = None
+        return added
+
+    def insert_contact(self, contact_point_base_m, contact_normal_base, robot_pose) -> int:
+        """A contact in the base frame at robot pose (x [m], y [m], yaw [rad]) in the grid."""
+        point, normal = contact_in_grid_frame(contact_point_base_m, contact_normal_base,
+                                              *robot_pose)
+        return self.insert_obstacle(point, normal)
+
+    def field(self) -> PotentialField:
+        """The potential for the current grid (solved once per change)."""
+        if self._field is None:
+            if not self.grid.goals_m:
+                raise GridError("no goal set")
+            start = time.perf_counter()
+            potential: LogPotential = solve_log_potential(self.grid.labels)
+            self.last_solve_s = time.perf_counter() - start
+            self._field = PotentialField(self.geometry, potential, self.grid.labels)
+        return self._field
+
+    def plan(self, x_m: float, y_m: float) -> Plan:
+        """Streamline from (x, y) [m] in the grid frame to a goal."""
+        field = self.field()
+        try:
+            path = field.streamline(x_m, y_m)
+        except NoPathError as exc:
+            return Plan(np.zeros((0, 2)), True, self.last_solve_s, str(exc))
+        return Plan(path, False, self.last_solve_s)
