@@ -18,7 +18,7 @@ from ubot5_description.paths import urdf_path as default_urdf_path
 from ubot5_sim.current_sensing import CurrentSenseBank
 from ubot5_sim.friction import transmission_torques
 from ubot5_sim.hardware_truth import HardwareTruth, draw_hardware_truth, load_truth_config
-from ubot5_sim.odometry import DiffDriveOdometry
+from ubot5_sim.odometry import DiffDriveOdometry, OdometryDrift
 from ubot5_sim.pybullet_world import END_EFFECTOR_LINKS, PyBulletWorld, WallSegment, WorldError
 from ubot5_sim.servo import MotorServo, ServoMode
 
@@ -71,7 +71,7 @@ class Ubot5Simulator:
             self.joint_names)
         self._truth_config = load_truth_config(self.config.truth_config_path)
         self._wheel_idx = [self._index[n] for n in WHEEL_JOINTS]
-        self.odometry = DiffDriveOdometry(*self._wheel_geometry(urdf))
+        self.odometry = DiffDriveOdometry(*self._wheel_geometry(urdf), drift=OdometryDrift())
         self._reset_state(self.config.seed)
 
     def _wheel_geometry(self, urdf: Path) -> tuple[float, float]:
@@ -109,7 +109,7 @@ class Ubot5Simulator:
         self._last_current_command_s = np.full(len(q0), -math.inf)
         self._cmd_vel_until_s = -math.inf
         self._endpoint_forces: dict[str, _EndpointForce] = {}
-        self.odometry.reset()
+        self.odometry.reset(seed)
         self.odometry.update(self._q[self._wheel_idx[0]], self._q[self._wheel_idx[1]], 0.0)
         self.timeouts: list[str] = []
 
