@@ -7,9 +7,11 @@ u rounds to exactly 1 within a few metres and phi itself underflows float64 (1e-
 long maze: flat regions with no descent direction. This solver returns log(phi) instead,
 accurate relative to phi everywhere, however small phi gets.
 
-Method. The free cells connected to a goal are solved exactly by one sparse LU
-factorisation of the discrete Laplacian (SuperLU, minimum-degree ordering). The Laplacian is
-an M-matrix, so its LU factors are M-matrices and forward and back substitution with the
+Method. The free cells connected to a goal are solved exactly by one factorisation of the
+discrete Laplacian: a banded Cholesky factorisation (LAPACK dpbsv) over the bounding box of
+the unknowns when the box is narrow (bandwidth <= BANDED_MAX_WIDTH cells; the thesis's 75 x 75
+grid), else a sparse LU (SuperLU, minimum-degree ordering). The Laplacian is an M-matrix, so
+its triangular factors are M-matrices and forward and back substitution with the
 non-negative right-hand side add only non-negative terms: the computed phi is accurate
 component by component, not just in norm, down to the float64 underflow. Cells whose phi
 underflows (below PEEL_THRESHOLD of the largest boundary value) are solved again as their
@@ -31,10 +33,12 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy import ndimage
+from scipy.linalg.lapack import dpbsv
 
 from ubot5_planner.occupancy_grid import FREE, GOAL
 
 PEEL_THRESHOLD = 1e-250
+BANDED_MAX_WIDTH = 110
 _FOUR = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=bool)
 
 
@@ -84,16 +88,17 @@ def solve_log_potential(labels: np.ndarray) -> LogPotential:
     offsets = _neighbour_offsets(nx)
     while unknown.size:
         result.levels += 1
-        solved = _solve_level(flat_log, unknown, offsets, labels.size)
+        solved = _solve_level(flat_log, unknown, offsets, labels.shape)
         if solved.size == 0:
             raise SolverError("no progress resolving the underflow region")
         unknown = np.setdiff1d(unknown, solved, assume_unique=True)
     return result
 
 
-def _solve_level(flat_log: np.ndarray, unknown: np.ndarray, offsets, size: int) -> np.ndarray:
+def _solve_level(flat_log: np.ndarray, unknown: np.ndarray, offsets, shape) -> np.ndarray:
     """One exact Dirichlet solve on `unknown` cells with the known cells as boundary; writes
     the accurately resolved cells into `flat_log` and returns their indices."""
+    size = shape[0] * shape[1]
     count = unknown.size
     index = np.full(size, -1, dtype=np.int64)
     index[unknown] = np.arange(count)
@@ -103,6 +108,44 @@ def _solve_level(flat_log: np.ndarray, unknown: np.ndarray, offsets, size: int) 
     scale = float(known_log[known].max())
     rhs = np.exp(np.where(known, known_log - scale, -np.inf)).sum(0)
     inner = index[neighbours]
+    rows, cols = np.divmod(unknown, shape[1])
+    r0, c0 = rows.min(), cols.min()
+    height, width = rows.max() - r0 + 1, cols.max() - c0 + 1
+    if min(height, width) <= BANDED_MAX_WIDTH:
+        phi = _banded_solve(rows - r0, cols - c0, height, width, inner, rhs)
+    else:
+        phi = _sparse_solve(inner, rhs)
+    good = phi > PEEL_THRESHOLD
+    flat_log[unknown[good]] = np.log(phi[good]) + scale
+    return unknown[good]
+
+
+def _banded_solve(rows, cols, height, width, inner, rhs) -> np.ndarray:
+    """Cholesky of the Laplacian over the box (unknowns only coupled; other cells identity),
+    ordered along the box's longer side so the bandwidth is the shorter one."""
+    if width > height:
+        rows, cols, height, width = cols, rows, width, height
+        inner = inner[[2, 3, 0, 1]]  # offsets (+1, -1, +nx, -nx): swap the axes
+    position = rows * width + cols
+    n = height * width
+    band = np.zeros((width + 1, n))
+    band[width, :] = 1.0
+    band[width, position] = 4.0
+    right, up = inner[0], inner[2]
+    has_right, has_up = right >= 0, up >= 0
+    # upper storage: A[i, j] (i < j) at band[width + i - j, j]
+    band[width - 1, position[has_right] + 1] = -1.0
+    band[0, position[has_up] + width] = -1.0
+    b = np.zeros(n)
+    b[position] = rhs
+    _, x, info = dpbsv(band, b, lower=0, overwrite_ab=1, overwrite_b=1)
+    if info != 0:
+        raise SolverError(f"banded Cholesky failed (info {info})")
+    return x[position]
+
+
+def _sparse_solve(inner, rhs) -> np.ndarray:
+    count = rhs.size
     coupled = inner >= 0
     rows = np.concatenate([np.arange(count), np.nonzero(coupled)[1]])
     cols = np.concatenate([np.arange(count), inner[coupled]])
@@ -113,7 +156,4 @@ def _solve_level(flat_log: np.ndarray, unknown: np.ndarray, offsets, size: int) 
                        options={"SymmetricMode": True})
     except RuntimeError as exc:
         raise SolverError(f"sparse LU failed: {exc}") from exc
-    phi = lu.solve(rhs)
-    good = phi > PEEL_THRESHOLD
-    flat_log[unknown[good]] = np.log(phi[good]) + scale
-    return unknown[good]
+    return lu.solve(rhs)

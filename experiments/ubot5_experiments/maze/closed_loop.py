@@ -1,0 +1,224 @@
+"""One maze crossed in-process: the simulator core in drive mode with the maze's walls, and
+the robot's software cores stepped in lockstep with it.
+
+The software sees only what the robot's would: encoders, measured motor currents and
+odometry. Per 500 Hz sample: each arm's compliance controller (issue 5 core, compliant
+mode, bumper posture) commands motor currents; the deflection of each compliant
+end-effector, as the spring force K d, feeds the contact detector (ubot5_force core; the
+"deflection" contacts of the compliance node); contact events go to the navigator with the
+odometry pose. At `navigator_rate_hz` the navigator (planner inside) turns the odometry
+pose into a body twist for the wheels. The truth (base pose, contact forces) is read only by
+`TruthRecorder`, for scoring.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+CHUNK_STEPS = 4  # 500 Hz samples at 2 kHz physics
+END_EFFECTORS = ("left_end_effector", "right_end_effector")
+
+
+@dataclass
+class TrialSettings:
+    time_limit_s: float = 240.0
+    navigator_rate_hz: float = 50.0
+    contact_on_threshold_n: float = 3.0
+    contact_off_threshold_n: float = 1.5
+    contact_min_interval_s: float = 0.3
+    settle_s: float = 1.5
+    grid_cells: int = 75
+    snapshot_period_s: float = 1.0
+
+
+@dataclass
+class TrialResult:
+    seed: int
+    success: bool
+    state: str
+    time_s: float
+    driven_m: float
+    shortest_m: float
+    bumps: int
+    body_collisions: int
+    body_collision_links: list
+    peak_contact_force_n: float
+    odometry_error_m: float
+    solve_ms_median: float
+    truth_path: np.ndarray
+    odom_path: np.ndarray
+    snapshots: list = field(default_factory=list)
+    labels: np.ndarray | None = None
+    known_labels: np.ndarray | None = None
+    final_path: np.ndarray | None = None
+    message: str = ""
+
+    @property
+    def path_ratio(self) -> float:
+        return self.driven_m / self.shortest_m if self.shortest_m > 0 else math.nan
+
+
+def bumper_posture() -> dict:
+    from ament_index_python.packages import get_package_share_directory
+
+    source = (Path(__file__).resolve().parents[3] / "ros2_ws" / "src" / "ubot5_force"
+              / "config" / "bumper_posture.yaml")
+    path = source if source.is_file() else (
+        Path(get_package_share_directory("ubot5_force")) / "config" / "bumper_posture.yaml")
+    data = yaml.safe_load(path.read_text())["bumper_posture"]
+    return dict(zip(data["joint_names"], data["positions_rad"]))
+
+
+class TruthRecorder:
+    """Evaluation only: the true base path, body collisions and end-effector contact forces."""
+
+    def __init__(self, sim):
+        self._sim = sim
+        self.path = [self._xy()]
+        self.collision_links: dict[str, int] = {}
+        self.peak_force_n = 0.0
+        self._in_collision = False
+        self.collision_events = 0
+
+    def _xy(self):
+        position, _ = self._sim.world.base_pose()
+        return float(position[0]), float(position[1])
+
+    def sample(self) -> None:
+        xy = self._xy()
+        if math.hypot(xy[0] - self.path[-1][0], xy[1] - self.path[-1][1]) > 0.01:
+            self.path.append(xy)
+        body = False
+        for link, _, _, force in self._sim.world.contacts_with_robot():
+            if link in END_EFFECTORS:
+                self.peak_force_n = max(self.peak_force_n, float(force))
+            elif force > 0.0:
+                body = True
+                self.collision_links[link] = self.collision_links.get(link, 0) + 1
+        if body and not self._in_collision:
+            self.collision_events += 1
+        self._in_collision = body
+
+    def yaw(self) -> float:
+        _, q = self._sim.world.base_pose()
+        x, y, z, w = q
+        return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -> TrialResult:
+    from ubot5_driver.arm_compliance import ArmComplianceController, ComplianceConfig
+    from ubot5_driver.gain_calibration import default_gains_path, load_gains
+    from ubot5_force.contact_detector import ContactDetector
+    from ubot5_planner.navigator import Navigator
+    from ubot5_planner.occupancy_grid import GridGeometry
+    from ubot5_planner.planner import HarmonicPlanner
+    from ubot5_sim.maze_generator import generate_maze
+    from ubot5_sim.simulator import SimConfig, Ubot5Simulator
+
+    from ubot5_experiments.maze.scoring import shortest_path_m
+
+    settings = settings or TrialSettings()
+    maze = generate_maze(seed)
+    posture = bumper_posture()
+    sim = Ubot5Simulator(SimConfig(mode="drive", seed=seed, initial_positions_rad=posture))
+    try:
+        sim.spawn_walls(list(maze.segments), maze.thickness_m, maze.height_m)
+        gains_path = default_gains_path()
+        gains = load_gains(gains_path) if gains_path and gains_path.is_file() else None
+        arms = {arm: ArmComplianceController(arm, ComplianceConfig(), gains=gains)
+                for arm in ("left", "right")}
+        index = {name: i for i, name in enumerate(sim.joint_names)}
+        arm_idx = {arm: [index[n] for n in ctl.joint_names] for arm, ctl in arms.items()}
+        sim.command_positions(list(posture), list(posture.values()))
+        sim.step(int(settings.settle_s / sim.dt_s))
+        for ctl in arms.values():
+            ctl.set_mode("compliant")
+        detector = ContactDetector(settings.contact_on_threshold_n,
+                                   settings.contact_off_threshold_n,
+                                   settings.contact_min_interval_s)
+        # The operator's set-up (thesis 5.2): grid size and where the robot starts in it.
+        size = maze.size_m
+        geometry = GridGeometry(size, size, size / settings.grid_cells, maze.origin_m[0],
+                                maze.origin_m[1])
+        planner = HarmonicPlanner(geometry)
+        planner.set_goals([maze.goal_m])
+        planner.set_start(*maze.start_m)
+        navigator = Navigator(planner)
+        truth = TruthRecorder(sim)
+        odometry = sim.odometry
+
+        def pose():
+            p = odometry.pose
+            return (p.x_m, p.y_m, p.yaw_rad)
+
+        t0 = sim.time_s
+        navigator.start(0.0, pose())
+        nav_every = max(1, int(round(1.0 / (settings.navigator_rate_hz * CHUNK_STEPS
+                                            * sim.dt_s))))
+        odom_path = [pose()[:2]]
+        snapshots = []
+        next_snapshot = 0.0
+        k = 0
+        while True:
+            now = sim.time_s - t0
+            q, qd = sim.joint_state()
+            currents = sim.measured_currents_a()
+            for arm, ctl in arms.items():
+                idx = arm_idx[arm]
+                cmd = ctl.update(now, q[idx], qd[idx], currents[idx])
+                if cmd.currents_a is not None:
+                    sim.command_currents(cmd.joint_names, cmd.currents_a)
+                else:
+                    sim.command_positions(cmd.joint_names, cmd.positions_rad)
+                sensed = -np.asarray(cmd.spring_force_n, dtype=float)
+                sensed[2] = 0.0  # horizontal bumps only (the vertical spring carries the arm)
+                event = detector.update(arm, now, sensed, cmd.endpoint_position_m)
+                if event is not None:
+                    navigator.on_contact(event.contact_point_m, event.contact_normal, pose(),
+                                         arm)
+            if k % nav_every == 0:
+                out = navigator.update(now, pose())
+                sim.command_base_velocity(out.linear_m_s, out.angular_rad_s)
+                if navigator.state in ("arrived", "no_path", "stopped", "error"):
+                    break
+                if now >= next_snapshot:
+                    snapshots.append((now, pose(), planner.grid.labels.copy(),
+                                      navigator.path_m.copy(), truth.path[-1]))
+                    next_snapshot = now + settings.snapshot_period_s
+                if progress is not None and k % (nav_every * 250) == 0:
+                    progress(now, navigator.state, navigator.stats.bumps)
+            if now >= settings.time_limit_s:
+                break
+            sim.step(CHUNK_STEPS)
+            truth.sample()
+            if k % nav_every == 0:
+                odom_path.append(pose()[:2])
+            k += 1
+        true_xy = np.array(truth.path)
+        final = true_xy[-1]
+        goal_cell_half = maze.pitch_m / 2
+        success = (navigator.state == "arrived" and abs(final[0] - maze.goal_m[0]) <= goal_cell_half
+                   and abs(final[1] - maze.goal_m[1]) <= goal_cell_half)
+        driven = float(np.sum(np.linalg.norm(np.diff(true_xy, axis=0), axis=1)))
+        odo = np.array(pose()[:2])
+        solves = navigator.stats.solve_times_s
+        snapshots.append((sim.time_s - t0, pose(), planner.grid.labels.copy(),
+                          navigator.path_m.copy(), truth.path[-1]))
+        return TrialResult(
+            seed=seed, success=bool(success), state=navigator.state,
+            time_s=sim.time_s - t0, driven_m=driven, shortest_m=shortest_path_m(maze),
+            bumps=navigator.stats.bumps, body_collisions=truth.collision_events,
+            body_collision_links=sorted(truth.collision_links),
+            peak_contact_force_n=truth.peak_force_n,
+            odometry_error_m=float(np.linalg.norm(odo - final)),
+            solve_ms_median=float(np.median(solves) * 1e3) if solves else math.nan,
+            truth_path=true_xy, odom_path=np.array(odom_path), snapshots=snapshots,
+            labels=planner.grid.labels.copy(), final_path=navigator.path_m.copy(),
+            message=navigator.message)
+    finally:
+        sim.close()
