@@ -22,6 +22,9 @@ import yaml
 
 CHUNK_STEPS = 4  # 500 Hz samples at 2 kHz physics
 END_EFFECTORS = ("left_end_effector", "right_end_effector")
+# Contact forces are scored averaged over 10 ms (5 samples at 500 Hz): a rigid sphere's
+# contact impulse in a 0.5 ms physics step is no force anything would feel or measure.
+FORCE_WINDOW_SAMPLES = 5
 
 
 @dataclass
@@ -48,6 +51,7 @@ class TrialResult:
     body_collisions: int
     body_collision_links: list
     peak_contact_force_n: float
+    peak_raw_contact_force_n: float
     odometry_error_m: float
     solve_ms_median: float
     truth_path: np.ndarray
@@ -82,6 +86,8 @@ class TruthRecorder:
         self.path = [self._xy()]
         self.collision_links: dict[str, int] = {}
         self.peak_force_n = 0.0
+        self.peak_raw_force_n = 0.0
+        self._recent = {name: [0.0] * FORCE_WINDOW_SAMPLES for name in END_EFFECTORS}
         self._in_collision = False
         self.collision_events = 0
 
@@ -94,12 +100,19 @@ class TruthRecorder:
         if math.hypot(xy[0] - self.path[-1][0], xy[1] - self.path[-1][1]) > 0.01:
             self.path.append(xy)
         body = False
+        touch = dict.fromkeys(END_EFFECTORS, 0.0)
         for link, _, _, force in self._sim.world.contacts_with_robot():
             if link in END_EFFECTORS:
-                self.peak_force_n = max(self.peak_force_n, float(force))
+                touch[link] += float(force)
             elif force > 0.0:
                 body = True
                 self.collision_links[link] = self.collision_links.get(link, 0) + 1
+        for name, force in touch.items():
+            recent = self._recent[name]
+            recent.append(force)
+            del recent[0]
+            self.peak_raw_force_n = max(self.peak_raw_force_n, force)
+            self.peak_force_n = max(self.peak_force_n, sum(recent) / len(recent))
         if body and not self._in_collision:
             self.collision_events += 1
         self._in_collision = body
@@ -215,6 +228,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             bumps=navigator.stats.bumps, body_collisions=truth.collision_events,
             body_collision_links=sorted(truth.collision_links),
             peak_contact_force_n=truth.peak_force_n,
+            peak_raw_contact_force_n=truth.peak_raw_force_n,
             odometry_error_m=float(np.linalg.norm(odo - final)),
             solve_ms_median=float(np.median(solves) * 1e3) if solves else math.nan,
             truth_path=true_xy, odom_path=np.array(odom_path), snapshots=snapshots,

@@ -1,10 +1,11 @@
 """Differential-drive odometry from wheel encoder angles (what the robot's own software sees).
 
 With an `OdometryDrift`, the odometry drifts as a real robot's does: the software's wheel
-radii and track width differ from the real ones by a few tenths of a percent / about a
-percent (tyre wear, contact patch: drawn per robot from the seed), and every wheel increment
-carries random slip (defaults: a calibrated robot on a smooth floor) whose standard deviation grows with the square root of the distance
-rolled. Slip that the physics itself produces (a wheel spinning against a wall) shows up in
+radii and track width differ from the real ones (tyre wear, contact patch: drawn per robot
+from the seed), and every wheel increment carries random slip whose standard deviation grows
+with the square root of the distance rolled (defaults: a calibrated robot on a smooth floor,
+0.05 % radius, 0.5 % track width, 2 mm per sqrt(m)). Slip that the physics itself produces
+(a wheel spinning against a wall) shows up in
 the encoders on top of that. Without one (the default) the odometry is exact.
 """
 

@@ -1,0 +1,128 @@
+"""Crossing unknown mazes by touch (thesis chapter 5, issue 6): K random 5 m x 5 m mazes,
+each crossed in-process (maze/closed_loop.py: simulator core in drive mode, the compliance,
+contact-detection, planner and navigator cores in lockstep; the software sees only
+encoders, currents and odometry).
+
+Metrics: trials, successes, success_rate, median_path_ratio (true driven path / shortest
+path of the robot's centre in the true map), body_collisions (contacts of the walls with any
+robot link but the end-effectors, counted per contact episode), mean_peak_contact_force_n
+(per trial the largest end-effector contact force, averaged over 10 ms; the mean over trials),
+median_time_s; plus bumps, odometry errors and planner solve times. A PNG like Figure 5.3
+per trial and an animated GIF of the first one in the plots directory.
+Targets over 20 mazes: success >= 95 %, median path ratio <= 2.0, 0 body collisions, mean
+peak contact force <= 10 N. `--jobs` up to 2 (processes); maze seeds are
+1000 * seed + trial.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import statistics
+
+import numpy as np
+
+from ubot5_experiments.framework import ExperimentOptions, ExperimentResult, Progress
+
+NAME = "maze"
+DESCRIPTION = "cross random unknown 5 m mazes by touch: success, path ratio, contacts (ch. 5)"
+DEFAULT_TRIALS = 20
+QUICK_TRIALS = 2
+QUICK_TIME_LIMIT_S = 60.0
+
+
+def _trial(args):
+    import os
+
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    maze_seed, time_limit_s, plots_dir, animate = args
+    from pathlib import Path
+
+    from ubot5_planner.occupancy_grid import GridGeometry
+    from ubot5_sim.maze_generator import generate_maze
+
+    from ubot5_experiments.maze.closed_loop import TrialSettings, run_trial
+    from ubot5_experiments.maze.pictures import trial_animation, trial_figure
+
+    settings = TrialSettings(time_limit_s=time_limit_s)
+    result = run_trial(maze_seed, settings)
+    maze = generate_maze(maze_seed)
+    geometry = GridGeometry(maze.size_m, maze.size_m, maze.size_m / settings.grid_cells,
+                            *maze.origin_m)
+    plots = Path(plots_dir)
+    plots.mkdir(parents=True, exist_ok=True)
+    figure = trial_figure(result, maze, geometry, plots / f"maze_{maze_seed}.png")
+    gif = None
+    if animate:
+        gif = trial_animation(result, maze, geometry, plots / f"maze_{maze_seed}.gif")
+    summary = {"seed": maze_seed, "success": result.success, "state": result.state,
+               "time_s": result.time_s, "driven_m": result.driven_m,
+               "shortest_m": result.shortest_m, "path_ratio": result.path_ratio,
+               "bumps": result.bumps, "body_collisions": result.body_collisions,
+               "body_collision_links": result.body_collision_links,
+               "peak_contact_force_n": result.peak_contact_force_n,
+               "peak_raw_contact_force_n": result.peak_raw_contact_force_n,
+               "odometry_error_m": result.odometry_error_m,
+               "solve_ms_median": result.solve_ms_median, "message": result.message,
+               "figure": str(figure), "gif": str(gif) if gif else None}
+    return summary
+
+
+def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
+    trials = options.trials or (QUICK_TRIALS if options.quick else DEFAULT_TRIALS)
+    jobs = max(1, min(options.jobs, 2))
+    if options.jobs > 2:
+        progress.log("maze: --jobs capped at 2 (shared 2-core machine)")
+    time_limit = QUICK_TIME_LIMIT_S if options.quick else 240.0
+    seeds = [1000 * options.seed + k for k in range(trials)]
+    plots = options.plots_dir
+    tasks = [(s, time_limit, str(plots), k == 0) for k, s in enumerate(seeds)]
+    results = []
+    if jobs == 1:
+        for k, task in enumerate(tasks):
+            results.append(_trial(task))
+            progress.update("mazes", k + 1, trials, _detail(results[-1]))
+    else:
+        with multiprocessing.get_context("spawn").Pool(jobs) as pool:
+            for k, summary in enumerate(pool.imap_unordered(_trial, tasks)):
+                results.append(summary)
+                progress.update("mazes", k + 1, trials, _detail(summary))
+    results.sort(key=lambda r: r["seed"])
+    gifs = [r["gif"] for r in results if r["gif"]]
+    successes = [r for r in results if r["success"]]
+    ratios = [r["path_ratio"] for r in successes]
+    metrics = {
+        "trials": trials, "successes": len(successes),
+        "success_rate": len(successes) / trials,
+        "median_path_ratio": statistics.median(ratios) if ratios else math.nan,
+        "body_collisions": int(sum(r["body_collisions"] for r in results)),
+        "mean_peak_contact_force_n": float(np.mean([r["peak_contact_force_n"]
+                                                    for r in results])),
+        "max_peak_contact_force_n": float(max(r["peak_contact_force_n"] for r in results)),
+        "median_time_s": statistics.median(r["time_s"] for r in successes) if successes
+        else math.nan,
+        "median_bumps": statistics.median(r["bumps"] for r in results),
+        "median_odometry_error_m": statistics.median(r["odometry_error_m"] for r in results),
+        "median_solve_ms": statistics.median(r["solve_ms_median"] for r in results),
+        "time_limit_s": time_limit, "maze_seeds": seeds, "per_trial": results,
+    }
+    rows = [(r["seed"], "yes" if r["success"] else r["state"], f"{r['time_s']:.0f}",
+             f"{r['path_ratio']:.2f}", r["bumps"], r["body_collisions"],
+             f"{r['peak_contact_force_n']:.1f}", f"{r['odometry_error_m']:.2f}")
+            for r in results]
+    notes = [f"success {len(successes)}/{trials} (target >= 95 %), median path ratio "
+             f"{metrics['median_path_ratio']:.2f} (<= 2.0), body collisions "
+             f"{metrics['body_collisions']} (0), mean peak contact force "
+             f"{metrics['mean_peak_contact_force_n']:.1f} N (<= 10 N)"]
+    artifacts = [plots / f"maze_{s}.png" for s in seeds] + ([plots / gifs[0].split("/")[-1]]
+                                                            if gifs else [])
+    return ExperimentResult(metrics=metrics,
+                            table_header=("maze seed", "success", "time [s]", "path ratio",
+                                          "bumps", "body collisions", "peak force [N]",
+                                          "odometry error [m]"),
+                            table_rows=rows, notes=notes, artifacts=artifacts)
+
+
+def _detail(r) -> str:
+    return (f"seed {r['seed']}: {'reached' if r['success'] else r['state']} in "
+            f"{r['time_s']:.0f} s, {r['bumps']} bumps, ratio {r['path_ratio']:.2f}")
