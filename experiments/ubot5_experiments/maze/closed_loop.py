@@ -2,7 +2,8 @@
 the robot's software cores stepped in lockstep with it.
 
 The software sees only what the robot's would: encoders, measured motor currents and
-odometry. Per 500 Hz sample: each arm's compliance controller (issue 5 core, compliant
+odometry. Physics at 1 kHz (the simulator's lowest rate, to fit 20 mazes on two shared
+cores). Per 500 Hz sample: each arm's compliance controller (issue 5 core, compliant
 mode, bumper posture) commands motor currents; the deflection of each compliant
 end-effector, as the spring force K d, feeds the contact detector (ubot5_force core; the
 "deflection" contacts of the compliance node); contact events go to the navigator with the
@@ -20,7 +21,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-CHUNK_STEPS = 4  # 500 Hz samples at 2 kHz physics
+PHYSICS_RATE_HZ = 1000.0  # the simulator's lowest rate: 20+ mazes must fit on 2 cores
+SAMPLE_RATE_HZ = 500.0
 END_EFFECTORS = ("left_end_effector", "right_end_effector")
 # Contact forces are scored averaged over 10 ms (5 samples at 500 Hz): a rigid sphere's
 # contact impulse in a 0.5 ms physics step is no force anything would feel or measure.
@@ -127,7 +129,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
     from ubot5_driver.arm_compliance import ArmComplianceController, ComplianceConfig
     from ubot5_driver.gain_calibration import default_gains_path, load_gains
     from ubot5_force.contact_detector import ContactDetector
-    from ubot5_planner.navigator import Navigator
+    from ubot5_planner.navigator import Navigator, PlannerGuide
     from ubot5_planner.occupancy_grid import GridGeometry
     from ubot5_planner.planner import HarmonicPlanner
     from ubot5_sim.maze_generator import generate_maze
@@ -138,7 +140,9 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
     settings = settings or TrialSettings()
     maze = generate_maze(seed)
     posture = bumper_posture()
-    sim = Ubot5Simulator(SimConfig(mode="drive", seed=seed, initial_positions_rad=posture))
+    sim = Ubot5Simulator(SimConfig(physics_rate_hz=PHYSICS_RATE_HZ, mode="drive", seed=seed,
+                                   initial_positions_rad=posture))
+    chunk = int(round(PHYSICS_RATE_HZ / SAMPLE_RATE_HZ))
     try:
         sim.spawn_walls(list(maze.segments), maze.thickness_m, maze.height_m)
         gains_path = default_gains_path()
@@ -161,7 +165,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         planner = HarmonicPlanner(geometry)
         planner.set_goals([maze.goal_m])
         planner.set_start(*maze.start_m)
-        navigator = Navigator(planner)
+        guide = PlannerGuide(planner)
+        navigator = Navigator(guide)
         truth = TruthRecorder(sim)
         odometry = sim.odometry
 
@@ -171,8 +176,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
 
         t0 = sim.time_s
         navigator.start(0.0, pose())
-        nav_every = max(1, int(round(1.0 / (settings.navigator_rate_hz * CHUNK_STEPS
-                                            * sim.dt_s))))
+        nav_every = max(1, int(round(SAMPLE_RATE_HZ / settings.navigator_rate_hz)))
         odom_path = [pose()[:2]]
         snapshots = []
         next_snapshot = 0.0
@@ -201,13 +205,13 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                     break
                 if now >= next_snapshot:
                     snapshots.append((now, pose(), planner.grid.labels.copy(),
-                                      navigator.path_m.copy(), truth.path[-1]))
+                                      guide.path_m.copy(), truth.path[-1]))
                     next_snapshot = now + settings.snapshot_period_s
                 if progress is not None and k % (nav_every * 250) == 0:
                     progress(now, navigator.state, navigator.stats.bumps)
             if now >= settings.time_limit_s:
                 break
-            sim.step(CHUNK_STEPS)
+            sim.step(chunk)
             truth.sample()
             if k % nav_every == 0:
                 odom_path.append(pose()[:2])
@@ -219,9 +223,9 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                    and abs(final[1] - maze.goal_m[1]) <= goal_cell_half)
         driven = float(np.sum(np.linalg.norm(np.diff(true_xy, axis=0), axis=1)))
         odo = np.array(pose()[:2])
-        solves = navigator.stats.solve_times_s
+        solves = guide.solve_times_s
         snapshots.append((sim.time_s - t0, pose(), planner.grid.labels.copy(),
-                          navigator.path_m.copy(), truth.path[-1]))
+                          guide.path_m.copy(), truth.path[-1]))
         return TrialResult(
             seed=seed, success=bool(success), state=navigator.state,
             time_s=sim.time_s - t0, driven_m=driven, shortest_m=shortest_path_m(maze),
@@ -232,7 +236,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             odometry_error_m=float(np.linalg.norm(odo - final)),
             solve_ms_median=float(np.median(solves) * 1e3) if solves else math.nan,
             truth_path=true_xy, odom_path=np.array(odom_path), snapshots=snapshots,
-            labels=planner.grid.labels.copy(), final_path=navigator.path_m.copy(),
+            labels=planner.grid.labels.copy(), final_path=guide.path_m.copy(),
             message=navigator.message)
     finally:
         sim.close()

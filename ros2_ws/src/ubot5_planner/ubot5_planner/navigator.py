@@ -11,12 +11,17 @@ the bump into the planner, re-plans and goes on. Stops at a goal, or when no pat
 `update()` takes the odometry pose in the grid frame and returns the body twist for
 /cmd_vel. Contacts come in through `on_contact()` (base-frame point and normal, as in
 ubot5_interfaces/ContactEvent), stamped with the pose at which they were sensed.
+
+Where the directions come from is a guide: `PlannerGuide` owns a HarmonicPlanner (the
+in-process experiment: insert, solve, descend), `streamline_guide.PathGuide` follows the
+planner node's published streamline (the navigator node: the planner node inserts the
+contacts itself and publishes a new path, which `replan` waits for).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -36,7 +41,7 @@ class NavigatorError(ValueError):
 class NavigatorConfig:
     """Speeds [m/s], rates [rad/s], angles [rad], distances [m], times [s]."""
 
-    cruise_speed_m_s: float = 0.2
+    cruise_speed_m_s: float = 0.25
     turn_gain_per_s: float = 1.5
     max_turn_rate_rad_s: float = 0.8
     turn_in_place_rad: float = 0.7
@@ -49,7 +54,6 @@ class NavigatorConfig:
     backup_speed_m_s: float = 0.1
     stop_settle_s: float = 0.4
     stopped_speed_m_s: float = 0.02
-    goal_tolerance_m: float = 0.15
     max_contacts_per_bump: int = 4
 
     def __post_init__(self):
@@ -96,12 +100,54 @@ class NavigatorStats:
     elapsed_s: float = 0.0
     replans: int = 0
     inserted_contacts: int = 0
-    solve_times_s: list = field(default_factory=list)
+
+
+class PlannerGuide:
+    """Directions from an in-process HarmonicPlanner."""
+
+    def __init__(self, planner: HarmonicPlanner, goal_tolerance_m: float = 0.15):
+        self.planner = planner
+        self.goal_tolerance_m = goal_tolerance_m
+        self.path_m = np.zeros((0, 2))
+        self.solve_times_s: list[float] = []
+        self.last_message = ""
+
+    def heading(self, x_m: float, y_m: float) -> float:
+        """Descent heading [rad] at a position; raises NoPathError."""
+        return self.planner.field().descent_direction(x_m, y_m).heading_rad
+
+    def insert(self, contacts: list[Contact]) -> int:
+        inserted = 0
+        for contact in contacts:
+            try:
+                self.planner.insert_contact(contact.point_base_m, contact.normal_base,
+                                            contact.pose)
+                inserted += 1
+            except BumpError as exc:
+                self.last_message = f"contact not inserted: {exc}"
+        return inserted
+
+    def replan(self, now_s: float, pose) -> bool | None:
+        """True: a path from here; False: no path; None: not ready yet."""
+        field = self.planner.field()
+        self.solve_times_s.append(self.planner.last_solve_s)
+        plan = self.planner.plan(pose[0], pose[1])
+        self.path_m = plan.path_m
+        self.last_message = plan.message
+        return not plan.no_path and field.reachable_from(pose[0], pose[1])
+
+    def at_goal(self, x_m: float, y_m: float) -> bool:
+        if self.planner.field().at_goal(x_m, y_m):
+            return True
+        tol = self.goal_tolerance_m
+        return any(math.hypot(x_m - gx, y_m - gy) <= tol for gx, gy in self.planner.grid.goals_m)
 
 
 class Navigator:
-    def __init__(self, planner: HarmonicPlanner, config: NavigatorConfig | None = None):
-        self.planner = planner
+    def __init__(self, guide, config: NavigatorConfig | None = None):
+        """`guide`: PlannerGuide, PathGuide or anything with heading / insert / replan /
+        at_goal (see PlannerGuide)."""
+        self.guide = guide
         self.config = config or NavigatorConfig()
         self.state = "idle"
         self.message = ""
@@ -114,7 +160,6 @@ class Navigator:
         self._start_time: float | None = None
         self._state_since = 0.0
         self._backup_from: tuple[float, float] | None = None
-        self.path_m = np.zeros((0, 2))
 
     # -- commands ----------------------------------------------------------------------------
     def start(self, now_s: float, pose) -> None:
@@ -162,7 +207,7 @@ class Navigator:
         replanned = False
         target_v, target_w = 0.0, 0.0
         if self.state in ("driving", "turning"):
-            if self._at_goal(x, y):
+            if self.guide.at_goal(x, y):
                 self._set("arrived", now_s, "at the goal")
             else:
                 target_v, target_w = self._follow(now_s, x, y, yaw)
@@ -174,10 +219,15 @@ class Navigator:
         elif self.state == "backing_up":
             travelled = math.hypot(x - self._backup_from[0], y - self._backup_from[1])
             if travelled >= self.config.backup_distance_m:
-                replanned = self._insert_and_replan(now_s, (x, y, yaw))
+                self.stats.inserted_contacts += self.guide.insert(self._contacts)
+                self._contacts.clear()
+                self._replan(now_s, (x, y, yaw))
+                replanned = True
             else:
                 target_v = -self.config.backup_speed_m_s
                 target_w = self._backup_turn(x, y, yaw)
+        elif self.state == "replanning":
+            replanned = self._replan(now_s, (x, y, yaw))
         c = self.config
         v = self._linear.toward(target_v, c.linear_accel_m_s2, c.linear_decel_m_s2, dt)
         w = self._angular.toward(target_w, c.angular_accel_rad_s2, c.angular_accel_rad_s2, dt)
@@ -189,11 +239,11 @@ class Navigator:
     # -- internals ---------------------------------------------------------------------------
     def _follow(self, now_s: float, x: float, y: float, yaw: float) -> tuple[float, float]:
         try:
-            direction = self.planner.field().descent_direction(x, y)
+            heading = self.guide.heading(x, y)
         except NoPathError as exc:
             self._set("no_path", now_s, str(exc))
             return 0.0, 0.0
-        error = math.remainder(direction.heading_rad - yaw, 2 * math.pi)
+        error = math.remainder(heading - yaw, 2 * math.pi)
         c = self.config
         if self.state == "driving" and abs(error) > c.turn_in_place_rad:
             self._set("turning", now_s, "turning in place")
@@ -208,45 +258,30 @@ class Navigator:
     def _backup_turn(self, x: float, y: float, yaw: float) -> float:
         """While reversing, keep facing downhill so the motion goes up the gradient."""
         try:
-            direction = self.planner.field().descent_direction(x, y)
+            heading = self.guide.heading(x, y)
         except NoPathError:
             return 0.0
-        error = math.remainder(direction.heading_rad - yaw, 2 * math.pi)
+        error = math.remainder(heading - yaw, 2 * math.pi)
         if abs(error) > math.pi / 2:
             return 0.0  # facing uphill already: reverse straight
         c = self.config
         return float(np.clip(c.turn_gain_per_s * error, -c.max_turn_rate_rad_s,
                              c.max_turn_rate_rad_s))
 
-    def _insert_and_replan(self, now_s: float, pose) -> bool:
-        for contact in self._contacts:
-            try:
-                self.planner.insert_contact(contact.point_base_m, contact.normal_base,
-                                            contact.pose)
-                self.stats.inserted_contacts += 1
-            except BumpError as exc:
-                self.message = f"contact not inserted: {exc}"
-        self._contacts.clear()
-        self._replan(now_s, pose)
-        return True
-
-    def _replan(self, now_s: float, pose) -> None:
-        self._set("replanning", now_s, "re-planning")
-        field = self.planner.field()
+    def _replan(self, now_s: float, pose) -> bool:
+        """Ask the guide for a path; True once it answered (path or no path)."""
+        if self.state != "replanning":
+            self._set("replanning", now_s, "re-planning")
+        ready = self.guide.replan(now_s, pose)
+        if ready is None:
+            return False
         self.stats.replans += 1
-        self.stats.solve_times_s.append(self.planner.last_solve_s)
-        plan = self.planner.plan(pose[0], pose[1])
-        self.path_m = plan.path_m
-        if plan.no_path or not field.reachable_from(pose[0], pose[1]):
-            self._set("no_path", now_s, plan.message or "no path to a goal")
-            return
-        self._set("driving", now_s, "following the streamline")
-
-    def _at_goal(self, x: float, y: float) -> bool:
-        if self.planner.field().at_goal(x, y):
-            return True
-        tol = self.config.goal_tolerance_m
-        return any(math.hypot(x - gx, y - gy) <= tol for gx, gy in self.planner.grid.goals_m)
+        if ready:
+            self._set("driving", now_s, "following the streamline")
+        else:
+            self._set("no_path", now_s, getattr(self.guide, "last_message", "")
+                      or "no path to a goal")
+        return True
 
     def _set(self, state: str, now_s: float, message: str) -> None:
         self.state = state

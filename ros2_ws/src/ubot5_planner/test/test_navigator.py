@@ -1,0 +1,126 @@
+"""The navigator's state machine against the in-process planner and a scripted guide."""
+
+import math
+
+import pytest
+from ubot5_planner.navigator import Navigator, NavigatorConfig, NavigatorError, PlannerGuide
+from ubot5_planner.planner import HarmonicPlanner
+from ubot5_planner.potential_field import NoPathError
+from ubot5_planner.streamline_guide import PathGuide
+
+
+class Kinematic:
+    """A unicycle that follows the commands exactly: the navigator's test robot."""
+
+    def __init__(self, x=0.0, y=0.0, yaw=0.0):
+        self.pose = [x, y, yaw]
+
+    def move(self, v, w, dt):
+        self.pose[2] += w * dt
+        self.pose[0] += v * math.cos(self.pose[2]) * dt
+        self.pose[1] += v * math.sin(self.pose[2]) * dt
+
+
+def _run(nav, robot, seconds, dt=0.02, t0=0.0, on_step=None, until=None):
+    t = t0
+    outputs = []
+    for _ in range(int(seconds / dt)):
+        if until is not None and until():
+            break
+        out = nav.update(t, robot.pose)
+        outputs.append(out)
+        robot.move(out.linear_m_s, out.angular_rad_s, dt)
+        t += dt
+        if on_step is not None:
+            on_step(t, robot, nav)
+        if nav.state in ("arrived", "no_path"):
+            break
+    return outputs, t
+
+
+def test_reaches_a_goal_in_an_open_room_with_ramped_speeds():
+    planner = HarmonicPlanner()
+    planner.set_goals([(1.5, 1.0)])
+    planner.set_start(0.0, 0.0)
+    nav = Navigator(PlannerGuide(planner))
+    robot = Kinematic(yaw=math.pi)  # facing away: it turns in place first
+    nav.start(0.0, robot.pose)
+    outputs, _ = _run(nav, robot, 40.0)
+    assert nav.state == "arrived"
+    assert math.hypot(robot.pose[0] - 1.5, robot.pose[1] - 1.0) < 0.2
+    states = [o.state for o in outputs]
+    assert states[0] == "turning" and "driving" in states
+    turning = [o for o in outputs if o.state == "turning"]
+    assert all(abs(o.linear_m_s) < 0.05 for o in turning[5:])
+    c = nav.config
+    speeds = [o.linear_m_s for o in outputs]
+    steps = [b - a for a, b in zip(speeds, speeds[1:])]
+    assert max(steps) <= c.linear_accel_m_s2 * 0.02 + 1e-9  # linear ramps
+    assert max(speeds) == pytest.approx(c.cruise_speed_m_s, abs=1e-6)
+
+
+def test_bump_stops_backs_up_inserts_and_goes_around():
+    planner = HarmonicPlanner()
+    planner.set_goals([(2.0, 0.0)])
+    planner.set_start(-1.5, 0.0)
+    nav = Navigator(PlannerGuide(planner))
+    robot = Kinematic(-1.5, 0.0, 0.0)
+    nav.start(0.0, robot.pose)
+    wall_x = 0.0
+    bumped = []
+
+    def wall(t, robot, nav):  # a wall across x = 0 for |y| < 1: the left arm touches it
+        ee_x = robot.pose[0] + 0.19 * math.cos(robot.pose[2])
+        if ee_x >= wall_x and abs(robot.pose[1]) < 1.0 and not bumped:
+            bumped.append(t)
+            assert nav.on_contact([0.19, 0.0, 0.3], [-1.0, 0.0, 0.0], list(robot.pose), "left")
+
+    outputs, t = _run(nav, robot, 20.0, on_step=wall, until=lambda: bool(bumped))
+    assert bumped and nav.state == "bumped"
+    before = list(robot.pose)
+    outputs, _ = _run(nav, robot, 8.0, t0=t)
+    states = [o.state for o in outputs]
+    assert "backing_up" in states
+    backing = [o for o in outputs if o.state == "backing_up"]
+    assert all(o.linear_m_s <= 1e-9 for o in backing)
+    assert nav.stats.bumps == 1 and nav.stats.inserted_contacts == 1
+    assert (planner.grid.labels == 2).sum() > 20
+    assert nav.state in ("driving", "turning")
+    assert robot.pose[0] < before[0] + 0.05  # it backed up before going on
+
+
+def test_no_path_stops_the_robot():
+    planner = HarmonicPlanner()
+    planner.set_goals([(2.0, 2.0)])
+    nav = Navigator(PlannerGuide(planner))
+    for y in (-2.0, -1.0, 0.0, 1.0, 2.0):  # a sensed wall all across
+        planner.insert_obstacle((1.0, y), (-1.0, 0.0))
+    robot = Kinematic(-1.0, 0.0, 0.0)
+    nav.start(0.0, robot.pose)
+    assert nav.state == "no_path"
+    out = nav.update(0.1, robot.pose)
+    assert out.linear_m_s == 0.0 and out.state == "no_path"
+
+
+def test_path_guide_waits_for_a_new_path_after_a_bump():
+    guide = PathGuide(lookahead_m=0.2)
+    guide.set_goals([(2.0, 0.0)])
+    guide.set_path([[0.0, 0.0], [0.1, 0.0], [0.2, 0.1], [0.3, 0.2]], stamp_s=0.0)
+    assert guide.heading(0.0, 0.0) == pytest.approx(math.atan2(0.1, 0.2))
+    assert guide.replan(1.0, (0, 0, 0)) is None  # path older than the request
+    guide.set_path([[0.0, 0.0], [0.0, 1.0]], stamp_s=1.2)
+    assert guide.replan(1.3, (0, 0, 0)) is True
+    guide.set_path([], stamp_s=2.0)
+    assert guide.replan(2.0, (0, 0, 0)) is False
+    with pytest.raises(NoPathError):
+        guide.heading(0.0, 0.0)
+
+
+def test_bad_settings_and_poses_raise():
+    with pytest.raises(NavigatorError):
+        NavigatorConfig(cruise_speed_m_s=-1.0)
+    with pytest.raises(NavigatorError):
+        NavigatorConfig(turn_in_place_rad=0.2, resume_drive_rad=0.3)
+    nav = Navigator(PathGuide())
+    with pytest.raises(NavigatorError):
+        nav.update(0.0, [math.nan, 0.0, 0.0])
