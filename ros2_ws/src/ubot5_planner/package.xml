@@ -9,6 +9,8 @@
 
   <exec_depend>ubot5_interfaces</exec_depend>
   <exec_depend>ubot5_node_support</exec_depend>
+  <exec_depend>ubot5_force</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

@@ -22,6 +22,8 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
+            "navigator_node = ubot5_planner.navigator_node:main",
+            "planner_node = ubot5_planner.planner_node:main",
         ],
     },
 )

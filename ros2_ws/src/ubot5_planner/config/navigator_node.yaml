@@ -1,0 +1,19 @@
+# Parameters of ubot5_planner's navigator_node
+# (ros2 run ubot5_planner navigator_node --ros-args --params-file ...).
+navigator_node:
+  ros__parameters:
+    cruise_speed_m_s: 0.25        # constant speed along the streamline [m/s]
+    turn_gain_per_s: 1.5          # turn rate = gain x heading error [1/s]
+    max_turn_rate_rad_s: 0.8
+    turn_in_place_rad: 0.7        # turn in place beyond this heading error [rad] ...
+    resume_drive_rad: 0.25        # ... until it is below this [rad]
+    turn_in_place_rate_rad_s: 0.6
+    linear_accel_m_s2: 0.4        # speed reference ramp [m/s^2]
+    backup_distance_m: 0.15       # reverse this far after a bump [m]
+    backup_speed_m_s: 0.1
+    lookahead_m: 0.2              # head for the path point this far ahead [m]
+    goal_tolerance_m: 0.15
+    control_rate_hz: 50.0
+    use_compliance: true          # compliance_controller_node's {arm}/set_control_mode
+    bumper_posture_file: ""       # empty: ubot5_force's config/bumper_posture.yaml
+    service_timeout_s: 2.0

@@ -1,0 +1,16 @@
+# Parameters of ubot5_planner's planner_node
+# (ros2 run ubot5_planner planner_node --ros-args --params-file ...).
+planner_node:
+  ros__parameters:
+    size_x_m: 5.0              # the thesis's grid: 5 m x 5 m ...
+    size_y_m: 5.0
+    resolution_m: 0.0666666667 # ... of 75 x 75 cells [m]
+    origin_x_m: -2.5           # lower-left corner in the grid frame [m]
+    origin_y_m: -2.5
+    grid_frame_id: odom
+    base_frame_id: base_link
+    footprint_radius_m: 0.27   # bump ellipse: semi-minor axis (dilation) [m]
+    patch_half_length_m: 0.25  # ... semi-major = this + footprint radius [m]
+    goal_x_m: .nan             # initial goal (NaN: set one with planner/set_goals)
+    goal_y_m: .nan
+    path_rate_hz: 2.0          # streamline from the latest odometry pose [Hz]

@@ -1,0 +1,297 @@
+"""ROS 2 node around `Navigator`: crosses the maze along the planner node's streamline.
+
+Topics (relative names):
+  in   odom               nav_msgs/Odometry (sensor QoS): pose in the grid frame
+  in   contact_events     ubot5_interfaces/ContactEvent: a bump (stop, back up, wait for the
+       planner's new path, go on); the planner node inserts the obstacle from the same event
+  in   planner/path       nav_msgs/Path: the streamline to follow
+  in   planner/goals      geometry_msgs/PoseArray (transient local): arrival check
+  out  cmd_vel            geometry_msgs/Twist (reliable): body twist, at `control_rate_hz`
+  out  navigator/status   ubot5_interfaces/NavigatorStatus: on change and at 2 Hz
+  out  joint_position_commands  sensor_msgs/JointState: the bumper posture on start
+Services: navigator/start, navigator/stop (std_srvs/Trigger). On start the arms go to the
+bumper posture (ubot5_force/config/bumper_posture.yaml) and, with `use_compliance`, the
+compliance controller's `{arm}/set_control_mode` is asked for "compliant" (skipped with a
+warning when that service is not there: contacts then come from the force estimator).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import sys
+import time
+from pathlib import Path as FilePath
+
+import rclpy
+import yaml
+from geometry_msgs.msg import PoseArray, Twist
+from nav_msgs.msg import Odometry, Path
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from ubot5_interfaces.msg import ContactEvent, NavigatorStatus
+from ubot5_interfaces.srv import SetControlMode
+from ubot5_node_support.log_throttle import KeyedThrottle
+from ubot5_node_support.parameters import ParameterRangeError, declare_described
+
+from ubot5_planner.navigator import Navigator, NavigatorConfig, NavigatorError
+from ubot5_planner.streamline_guide import PathGuide
+
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+EVENT_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
+PATH_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class ParameterValueError(ValueError):
+    """A parameter out of its documented domain."""
+
+
+def _yaw(q) -> float:
+    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+
+
+def _bumper_posture(path_text: str) -> dict:
+    if path_text:
+        path = FilePath(path_text)
+    else:
+        from ament_index_python.packages import get_package_share_directory
+
+        path = FilePath(get_package_share_directory("ubot5_force")) / "config" / \
+            "bumper_posture.yaml"
+    data = yaml.safe_load(path.read_text())["bumper_posture"]
+    return dict(zip(data["joint_names"], data["positions_rad"]))
+
+
+class NavigatorNode(Node):
+    def __init__(self):
+        super().__init__("navigator_node")
+        p = self._declare_parameters()
+        self._p = p
+        try:
+            config = NavigatorConfig(
+                cruise_speed_m_s=p["cruise_speed_m_s"], turn_gain_per_s=p["turn_gain_per_s"],
+                max_turn_rate_rad_s=p["max_turn_rate_rad_s"],
+                turn_in_place_rad=p["turn_in_place_rad"], resume_drive_rad=p["resume_drive_rad"],
+                turn_in_place_rate_rad_s=p["turn_in_place_rate_rad_s"],
+                linear_accel_m_s2=p["linear_accel_m_s2"], backup_distance_m=p["backup_distance_m"],
+                backup_speed_m_s=p["backup_speed_m_s"])
+            self.guide = PathGuide(p["lookahead_m"], p["goal_tolerance_m"])
+        except (NavigatorError, ValueError) as exc:
+            raise ParameterValueError(str(exc)) from exc
+        try:
+            self._posture = _bumper_posture(p["bumper_posture_file"])
+        except (OSError, KeyError, TypeError, yaml.YAMLError, LookupError) as exc:
+            raise ParameterValueError(f"bumper posture: {exc}") from exc
+        self._config = config
+        self.navigator = Navigator(self.guide, config)
+        self._throttle = KeyedThrottle(2.0)
+        self._pose = None
+        self._running = False
+        self._last_state = None
+        group = ReentrantCallbackGroup()
+        self._cmd_pub = self.create_publisher(Twist, "cmd_vel", COMMAND_QOS)
+        self._status_pub = self.create_publisher(NavigatorStatus, "navigator/status", 10)
+        self._posture_pub = self.create_publisher(JointState, "joint_position_commands",
+                                                  COMMAND_QOS)
+        self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data)
+        self.create_subscription(ContactEvent, "contact_events", self._on_contact, EVENT_QOS)
+        self.create_subscription(Path, "planner/path", self._on_path, PATH_QOS)
+        self.create_subscription(PoseArray, "planner/goals", self._on_goals, LATCHED_QOS)
+        self.create_service(Trigger, "navigator/start", self._start, callback_group=group)
+        self.create_service(Trigger, "navigator/stop", self._stop)
+        self._mode_clients = {arm: self.create_client(SetControlMode,
+                                                      f"{arm}_arm/set_control_mode",
+                                                      callback_group=group)
+                              for arm in ("left", "right")}
+        self.create_timer(1.0 / p["control_rate_hz"], self._control)
+        self.create_timer(0.5, self._publish_status)
+        self.get_logger().info(
+            f"navigator up: {config.cruise_speed_m_s:.2f} m/s, turn in place beyond "
+            f"{math.degrees(config.turn_in_place_rad):.0f} deg, back up "
+            f"{config.backup_distance_m:.2f} m on a bump")
+
+    def _declare_parameters(self) -> dict:
+        declare = functools.partial(declare_described, self, read_only=True)
+        d = NavigatorConfig()
+        return {
+            "cruise_speed_m_s": declare("cruise_speed_m_s", d.cruise_speed_m_s,
+                                        "constant speed along the streamline [m/s]", 0.01, 2.0),
+            "turn_gain_per_s": declare("turn_gain_per_s", d.turn_gain_per_s,
+                                       "turn rate per heading error [1/s]", 0.0, 20.0),
+            "max_turn_rate_rad_s": declare("max_turn_rate_rad_s", d.max_turn_rate_rad_s,
+                                           "turn rate limit while driving [rad/s]", 0.0, 5.0),
+            "turn_in_place_rad": declare("turn_in_place_rad", d.turn_in_place_rad,
+                                         "turn in place beyond this heading error [rad]",
+                                         0.01, math.pi),
+            "resume_drive_rad": declare("resume_drive_rad", d.resume_drive_rad,
+                                        "drive again below this heading error [rad]",
+                                        0.0, math.pi),
+            "turn_in_place_rate_rad_s": declare("turn_in_place_rate_rad_s",
+                                                d.turn_in_place_rate_rad_s,
+                                                "constant turn rate in place [rad/s]", 0.01, 5.0),
+            "linear_accel_m_s2": declare("linear_accel_m_s2", d.linear_accel_m_s2,
+                                         "speed reference ramp [m/s^2]", 0.01, 10.0),
+            "backup_distance_m": declare("backup_distance_m", d.backup_distance_m,
+                                         "reverse this far after a bump [m]", 0.0, 2.0),
+            "backup_speed_m_s": declare("backup_speed_m_s", d.backup_speed_m_s,
+                                        "reversing speed [m/s]", 0.01, 1.0),
+            "lookahead_m": declare("lookahead_m", 0.2,
+                                   "head for the path point this far ahead [m]", 0.01, 5.0),
+            "goal_tolerance_m": declare("goal_tolerance_m", 0.15,
+                                        "arrived within this distance of a goal [m]", 0.01, 5.0),
+            "control_rate_hz": declare("control_rate_hz", 50.0, "cmd_vel rate [Hz]",
+                                       1.0, 500.0),
+            "use_compliance": declare("use_compliance", True,
+                                      "ask the compliance controller for compliant arms"),
+            "bumper_posture_file": declare("bumper_posture_file", "",
+                                           "bumper posture YAML (empty: ubot5_force's)"),
+            "service_timeout_s": declare("service_timeout_s", 2.0,
+                                         "wait this long for the compliance services [s]",
+                                         0.0, 60.0),
+        }
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _warn(self, key: str, text: str) -> None:
+        admitted = self._throttle.admit(key, text)
+        if admitted is not None:
+            self.get_logger().warning(admitted)
+
+    # -- inputs ----------------------------------------------------------------------------
+    def _on_odom(self, msg: Odometry) -> None:
+        pose = msg.pose.pose
+        values = (pose.position.x, pose.position.y, _yaw(pose.orientation))
+        if not all(math.isfinite(v) for v in values):
+            self._warn("odom", "odom with NaN/Inf ignored")
+            return
+        self._pose = values
+
+    def _on_path(self, msg: Path) -> None:
+        points = [(p.pose.position.x, p.pose.position.y) for p in msg.poses]
+        try:
+            self.guide.set_path(points, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        except ValueError as exc:
+            self._warn("path", f"path ignored: {exc}")
+
+    def _on_goals(self, msg: PoseArray) -> None:
+        self.guide.set_goals([(p.position.x, p.position.y) for p in msg.poses])
+
+    def _on_contact(self, msg: ContactEvent) -> None:
+        if self._pose is None or not self._running:
+            return
+        point = [msg.contact_point.x, msg.contact_point.y, msg.contact_point.z]
+        normal = [msg.contact_normal.x, msg.contact_normal.y, msg.contact_normal.z]
+        if not all(math.isfinite(v) for v in point + normal):
+            self._warn("contact", "contact event with NaN/Inf ignored")
+            return
+        if self.navigator.on_contact(point, normal, self._pose, msg.arm):
+            self.get_logger().info(f"bump at the {msg.arm} end-effector: stopping")
+            self._publish_status()
+
+    # -- services --------------------------------------------------------------------------
+    def _start(self, request, response):
+        if self._pose is None:
+            response.success, response.message = False, "no odometry yet"
+            return response
+        names = list(self._posture)
+        self._posture_pub.publish(JointState(name=names,
+                                             position=[self._posture[n] for n in names]))
+        notes = []
+        if self._p["use_compliance"]:
+            notes += self._request_compliance()
+        try:
+            self.navigator = Navigator(self.guide, self._config)
+            self.navigator.start(self._now(), self._pose)
+        except NavigatorError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        self._running = True
+        response.success = True
+        response.message = "; ".join(["navigating"] + notes)
+        self._publish_status()
+        return response
+
+    def _request_compliance(self) -> list[str]:
+        notes = []
+        for arm, client in self._mode_clients.items():
+            if not client.wait_for_service(timeout_sec=self._p["service_timeout_s"]):
+                notes.append(f"no {arm}_arm/set_control_mode: arms hold the posture")
+                self._warn("compliance", notes[-1])
+                continue
+            future = client.call_async(SetControlMode.Request(mode="compliant"))
+            deadline = time.monotonic() + self._p["service_timeout_s"]
+            while not future.done() and time.monotonic() < deadline:
+                time.sleep(0.02)  # the other executor thread completes the future
+            if not future.done() or not future.result().success:
+                notes.append(f"{arm} arm not compliant")
+        return notes
+
+    def _stop(self, request, response):
+        self.navigator.stop(self._now())
+        self._running = False
+        self._cmd_pub.publish(Twist())
+        response.success, response.message = True, "stopped"
+        self._publish_status()
+        return response
+
+    # -- outputs ---------------------------------------------------------------------------
+    def _control(self) -> None:
+        if not self._running or self._pose is None:
+            return
+        try:
+            out = self.navigator.update(self._now(), self._pose)
+        except NavigatorError as exc:
+            self._warn("update", f"navigator: {exc}")
+            return
+        twist = Twist()
+        twist.linear.x, twist.angular.z = out.linear_m_s, out.angular_rad_s
+        self._cmd_pub.publish(twist)
+        if out.state != self._last_state:
+            self._publish_status()
+            if out.state in ("arrived", "no_path"):
+                self.get_logger().info(f"navigator: {out.state} ({out.message})")
+
+    def _publish_status(self) -> None:
+        nav = self.navigator
+        msg = NavigatorStatus()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.state = nav.state
+        msg.bumps = nav.stats.bumps
+        msg.distance_m = float(nav.stats.distance_m)
+        msg.elapsed_s = float(nav.stats.elapsed_s)
+        msg.message = nav.message
+        self._status_pub.publish(msg)
+        self._last_state = nav.state
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = NavigatorNode()
+        executor = MultiThreadedExecutor(num_threads=2)
+        executor.add_node(node)
+        executor.spin()
+    except (ParameterValueError, ParameterRangeError) as exc:
+        print(f"navigator_node: invalid parameter: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if code:
+        sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()
