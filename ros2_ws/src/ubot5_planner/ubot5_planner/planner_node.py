@@ -285,9 +285,10 @@ class PlannerNode(Node):
             return
         x, y, _ = self._poses[-1][1]
         try:
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             plan = self.planner.plan(x, y)
             elapsed = time.perf_counter() - start
+            elapsed_cpu = time.process_time() - start_cpu
         except (GridError, SolverError) as exc:
             self._warn("plan", f"no plan: {exc}")
             return
@@ -303,7 +304,8 @@ class PlannerNode(Node):
         if plan.no_path:
             self._warn("no path", f"no path from ({x:.2f}, {y:.2f}) m: {plan.message}")
         elif elapsed > 0.5:
-            self._warn("slow", f"planning took {elapsed * 1e3:.0f} ms")
+            self._warn("slow", f"planning took {elapsed * 1e3:.0f} ms ({elapsed_cpu * 1e3:.0f} ms "
+                               "CPU)")
 
 
 def main(args=None) -> None:

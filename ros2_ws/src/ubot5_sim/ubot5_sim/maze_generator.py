@@ -5,7 +5,8 @@ A perfect maze (recursive backtracker) on a `cells` x `cells` lattice over a squ
 extra openings (`loops`) make it braided. The corridors' clear width is the lattice pitch
 minus the wall thickness and must be at least `min_corridor_m` (0.8 m by default). The maze
 is placed so that the start cell's centre is at the world origin, where the simulated robot
-stands, and the goal cell is one whose corridor distance from the start is in the upper half.
+stands; the goal is a random cell whose corridor distance from the start lies in
+[`min_goal_cells`, `max_goal_cells`] lattice cells (or the farthest cells if none does).
 
 Segments are `pybullet_world.WallSegment`s, for `Ubot5Simulator.spawn_walls` or a maze file
 (`to_maze_file_text`, read by `maze_file.load_maze_segments`). Walls must be taller than the
@@ -64,7 +65,8 @@ class Maze:
 
 
 def generate_maze(seed: int, size_m: float = 5.0, cells: int = 5, thickness_m: float = 0.05,
-                  height_m: float = 0.6, min_corridor_m: float = 0.8, loops: int = 1) -> Maze:
+                  height_m: float = 0.6, min_corridor_m: float = 0.8, loops: int = 1,
+                  min_goal_cells: int = 3, max_goal_cells: int = 6) -> Maze:
     """A random maze; raises MazeError when the corridors would be narrower than allowed."""
     if cells < 2 or size_m <= 0 or thickness_m <= 0 or height_m <= 0:
         raise MazeError("need >= 2 cells and positive size, thickness and height")
@@ -98,7 +100,9 @@ def generate_maze(seed: int, size_m: float = 5.0, cells: int = 5, thickness_m: f
             (east if d == 0 else north)[r, c] = True
     start = (int(rng.integers(cells)), int(rng.integers(cells)))
     distance = _corridor_distances(east, north, start)
-    far = np.argwhere(distance >= max(1, np.median(distance[distance > 0])))
+    far = np.argwhere((distance >= min_goal_cells) & (distance <= max_goal_cells))
+    if len(far) == 0:
+        far = np.argwhere(distance == distance.max())
     goal = tuple(int(v) for v in far[int(rng.integers(len(far)))])
     origin = (-(start[1] + 0.5) * pitch, -(start[0] + 0.5) * pitch)
     segments = _segments(east, north, pitch, origin)

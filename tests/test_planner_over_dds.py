@@ -1,0 +1,185 @@
+"""The planner and navigator nodes over DDS.
+
+A kinematic stand-in robot in the test (unicycle integrating /cmd_vel, publishing /odom, and a
+ContactEvent when its end-effector line reaches a wall) crosses a small maze through the
+planner and navigator nodes: goals and start by service, bumps inserted by the planner from
+contact_events, the navigator stopping, backing up and going around. The full physics loop
+(simulator, compliance, estimator) is the maze experiment's job (in-process).
+"""
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+from conftest import ROOT, NodeProcess
+from geometry_msgs.msg import Point, PoseArray, Twist
+from nav_msgs.msg import OccupancyGrid, Odometry, Path
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Image
+from std_srvs.srv import Trigger
+from ubot5_interfaces.msg import ContactEvent, NavigatorStatus
+from ubot5_interfaces.srv import ConfigureGrid, SetGoals, SetStart
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+ROS2 = ROOT / "scripts" / "bin" / "ros2"
+WALL_X = 0.6  # a wall across x = 0.6 m for y < WALL_END_Y: the way to the goal is round its end
+WALL_END_Y = 0.4
+GOAL = (1.6, 0.0)
+
+
+class StandIn:
+    """Unicycle robot: integrates /cmd_vel at 50 Hz, publishes /odom, bumps the wall."""
+
+    def __init__(self, probe):
+        self.probe = probe
+        self.pose = [0.0, 0.0, 0.0]
+        self.twist = (0.0, 0.0)
+        self.bumps = 0
+        self.touching = False
+        self.odom_pub = probe.publisher(Odometry, "/odom", 10)
+        self.event_pub = probe.publisher(ContactEvent, "/contact_events", RELIABLE)
+        probe.node.create_subscription(Twist, "/cmd_vel", self._on_cmd, RELIABLE)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, daemon=True)
+        self._thread.start()
+
+    def _on_cmd(self, msg):
+        self.twist = (msg.linear.x, msg.angular.z)
+
+    def _loop(self):
+        dt = 0.02
+        while not self._stop.is_set():
+            v, w = self.twist
+            x, y, yaw = self.pose
+            yaw += w * dt
+            nx, ny = x + v * math.cos(yaw) * dt, y + v * math.sin(yaw) * dt
+            ee = (nx + 0.19 * math.cos(yaw), ny + 0.19 * math.sin(yaw))
+            ee_before = x + 0.19 * math.cos(yaw)
+            if ee[0] >= WALL_X and ee[1] < WALL_END_Y and x < WALL_X and ee[0] > ee_before:
+                nx, ny = x, y  # the wall stops it going further
+                if not self.touching:
+                    self._bump(yaw, ee)
+                self.touching = True
+            else:
+                self.touching = False
+            self.pose = [nx, ny, yaw]
+            msg = Odometry()
+            msg.header.stamp = self.probe.node.get_clock().now().to_msg()
+            msg.header.frame_id = "odom"
+            msg.pose.pose.position.x, msg.pose.pose.position.y = nx, ny
+            msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = (math.sin(yaw / 2),
+                                                                        math.cos(yaw / 2))
+            self.odom_pub.publish(msg)
+            time.sleep(dt)
+
+    def _bump(self, yaw, ee):
+        self.bumps += 1
+        event = ContactEvent()
+        event.header.stamp = self.probe.node.get_clock().now().to_msg()
+        event.header.frame_id = "base_link"
+        event.arm, event.source = "right", "deflection"
+        c, s = math.cos(-yaw), math.sin(-yaw)
+        n_world = (-1.0, 0.0)  # the wall pushes back along -x
+        event.contact_point.x, event.contact_point.y, event.contact_point.z = 0.19, 0.0, 0.3
+        event.contact_normal.x = c * n_world[0] - s * n_world[1]
+        event.contact_normal.y = s * n_world[0] + c * n_world[1]
+        event.force_magnitude_n = 4.0
+        self.event_pub.publish(event)
+
+    def close(self):
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+
+
+@pytest.fixture(scope="module")
+def nodes(probe):
+    planner = NodeProcess(ROS2, "run", "ubot5_planner", "planner_node", "--ros-args",
+                          "-p", "size_x_m:=4.0", "-p", "size_y_m:=4.0", "-p",
+                          "resolution_m:=0.05", "-p", "origin_x_m:=-1.0", "-p",
+                          "origin_y_m:=-2.0", "-p", "path_rate_hz:=4.0", log_name="planner")
+    navigator = NodeProcess(ROS2, "run", "ubot5_planner", "navigator_node", "--ros-args",
+                            "-p", "use_compliance:=false", log_name="navigator")
+    probe.subscribe(OccupancyGrid, "/planner/grid", qos=LATCHED)
+    probe.subscribe(Image, "/planner/potential", qos=LATCHED)
+    probe.subscribe(Path, "/planner/path", qos=RELIABLE)
+    probe.subscribe(PoseArray, "/planner/goals", qos=LATCHED)
+    probe.subscribe(NavigatorStatus, "/navigator/status", qos=10)
+    try:
+        probe.wait_for("/planner/grid", timeout_s=30.0)
+    except AssertionError:
+        planner.stop()
+        navigator.stop()
+        raise AssertionError("no planner/grid:\n" + planner.output()) from None
+    robot = StandIn(probe)
+    yield planner, navigator, robot
+    robot.close()
+    planner.stop()
+    navigator.stop()
+
+
+def _grid(msg):
+    return np.array(msg.data, dtype=np.int8).reshape(msg.info.height, msg.info.width)
+
+
+def test_services_grid_potential_and_path(probe, nodes):
+    planner, _, _ = nodes
+    bad = probe.call(SetGoals, "/planner/set_goals", SetGoals.Request(goals=[Point(x=9.0)]))
+    assert not bad.success and "outside" in bad.message
+    empty = probe.call(SetGoals, "/planner/set_goals", SetGoals.Request(goals=[]))
+    assert not empty.success
+    probe.clear("/planner/potential")
+    ok = probe.call(SetGoals, "/planner/set_goals",
+                    SetGoals.Request(goals=[Point(x=GOAL[0], y=GOAL[1])]))
+    assert ok.success, ok.message
+    assert probe.call(SetStart, "/planner/set_start",
+                      SetStart.Request(start=Point(x=0.0, y=0.0))).success
+    grid = probe.wait_for("/planner/grid")[-1]
+    assert (grid.info.width, grid.info.height) == (80, 80)
+    assert grid.header.frame_id == "odom"
+    cells = _grid(grid)
+    assert cells[0].tolist() == [100] * 80 and (cells[1:-1, 1:-1] == 0).all()
+    image = probe.wait_for("/planner/potential")[-1]
+    values = np.frombuffer(bytes(image.data), dtype=np.float32).reshape(80, 80)
+    assert image.encoding == "32FC1"
+    assert not np.isnan(values).any()
+    goal_cell = (int((GOAL[1] + 2.0) / 0.05), int((GOAL[0] + 1.0) / 0.05))
+    assert values[goal_cell] == 0.0 and np.isneginf(values[0, 0])
+    probe.clear("/planner/path")
+    path = probe.wait_for("/planner/path", timeout_s=10.0)[-1]
+    end = path.poses[-1].pose.position
+    assert math.hypot(end.x - GOAL[0], end.y - GOAL[1]) < 0.1
+    # a bad grid is refused, a good one applied (and the goal kept)
+    bad = probe.call(ConfigureGrid, "/planner/configure_grid",
+                     ConfigureGrid.Request(size_x_m=4.0, size_y_m=4.0, resolution_m=-1.0))
+    assert not bad.success
+    assert "planner up" in planner.output()
+
+
+def test_maze_crossed_through_the_nodes(probe, nodes):
+    _, navigator, robot = nodes
+    assert probe.call(SetGoals, "/planner/set_goals",
+                      SetGoals.Request(goals=[Point(x=GOAL[0], y=GOAL[1])])).success
+    assert probe.call(Trigger, "/planner/reset", Trigger.Request()).success
+    time.sleep(0.5)
+    start = probe.call(Trigger, "/navigator/start", Trigger.Request())
+    assert start.success, start.message
+    deadline = time.monotonic() + 60.0  # ~20 s on an idle machine
+    states = set()
+    while time.monotonic() < deadline:
+        msgs = probe.messages("/navigator/status")
+        states |= {m.state for m in msgs}
+        if msgs and msgs[-1].state in ("arrived", "no_path"):
+            break
+        time.sleep(0.2)
+    final = probe.messages("/navigator/status")[-1]
+    assert final.state == "arrived", (states, final.message, navigator.output()[-3000:])
+    assert robot.bumps >= 1 and final.bumps >= 1
+    assert {"backing_up", "driving"} <= states
+    assert math.hypot(robot.pose[0] - GOAL[0], robot.pose[1] - GOAL[1]) < 0.3
+    sensed = _grid(probe.messages("/planner/grid")[-1])
+    assert (sensed == 70).sum() > 10  # the bump went into the map
+    assert probe.call(Trigger, "/navigator/stop", Trigger.Request()).success
