@@ -16,6 +16,7 @@ peak contact force <= 10 N. `--jobs` up to 2 (processes); maze seeds are
 
 from __future__ import annotations
 
+import json
 import math
 import multiprocessing
 import statistics
@@ -33,6 +34,7 @@ QUICK_TIME_LIMIT_S = 60.0
 
 def _trial(args):
     import os
+    import sys
 
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     maze_seed, time_limit_s, plots_dir, animate = args
@@ -45,7 +47,12 @@ def _trial(args):
     from ubot5_experiments.maze.pictures import trial_animation, trial_figure
 
     settings = TrialSettings(time_limit_s=time_limit_s)
-    result = run_trial(maze_seed, settings)
+
+    def report(now, state, bumps):
+        print(f"  maze {maze_seed}: t = {now:.0f} s, {state}, {bumps} bumps", file=sys.stderr,
+              flush=True)
+
+    result = run_trial(maze_seed, settings, progress=report)
     maze = generate_maze(maze_seed)
     geometry = GridGeometry(maze.size_m, maze.size_m, maze.size_m / settings.grid_cells,
                             *maze.origin_m)
@@ -73,20 +80,28 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     jobs = max(1, min(options.jobs, 2))
     if options.jobs > 2:
         progress.log("maze: --jobs capped at 2 (shared 2-core machine)")
-    time_limit = QUICK_TIME_LIMIT_S if options.quick else 240.0
+    time_limit = QUICK_TIME_LIMIT_S if options.quick else 180.0
     seeds = [1000 * options.seed + k for k in range(trials)]
     plots = options.plots_dir
     tasks = [(s, time_limit, str(plots), k == 0) for k, s in enumerate(seeds)]
     results = []
+    plots.mkdir(parents=True, exist_ok=True)
+    log = plots / "trials.jsonl"  # one line per finished trial, for long runs
+    log.write_text("")
+
+    def finished(k, summary):
+        results.append(summary)
+        with log.open("a") as stream:
+            stream.write(json.dumps(summary) + "\n")
+        progress.update("mazes", k + 1, trials, _detail(summary))
+
     if jobs == 1:
         for k, task in enumerate(tasks):
-            results.append(_trial(task))
-            progress.update("mazes", k + 1, trials, _detail(results[-1]))
+            finished(k, _trial(task))
     else:
         with multiprocessing.get_context("spawn").Pool(jobs) as pool:
             for k, summary in enumerate(pool.imap_unordered(_trial, tasks)):
-                results.append(summary)
-                progress.update("mazes", k + 1, trials, _detail(summary))
+                finished(k, summary)
     results.sort(key=lambda r: r["seed"])
     gifs = [r["gif"] for r in results if r["gif"]]
     successes = [r for r in results if r["success"]]

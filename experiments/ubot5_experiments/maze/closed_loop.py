@@ -3,7 +3,8 @@ the robot's software cores stepped in lockstep with it.
 
 The software sees only what the robot's would: encoders, measured motor currents and
 odometry. Physics at 1 kHz (the simulator's lowest rate, to fit 20 mazes on two shared
-cores). Per 500 Hz sample: each arm's compliance controller (issue 5 core, compliant
+cores), sensor samples at 500 Hz, the arm controllers at `control_rate_hz` (250 Hz). Per
+control cycle: each arm's compliance controller (issue 5 core, compliant
 mode, bumper posture) commands motor currents; the deflection of each compliant
 end-effector, as the spring force K d, feeds the contact detector (ubot5_force core; the
 "deflection" contacts of the compliance node); contact events go to the navigator with the
@@ -31,10 +32,11 @@ FORCE_WINDOW_SAMPLES = 5
 
 @dataclass
 class TrialSettings:
-    time_limit_s: float = 240.0
+    time_limit_s: float = 180.0
     navigator_rate_hz: float = 50.0
-    contact_on_threshold_n: float = 3.0
-    contact_off_threshold_n: float = 1.5
+    control_rate_hz: float = 250.0  # compliance controllers and contact detection
+    contact_on_threshold_n: float = 2.0
+    contact_off_threshold_n: float = 1.0
     contact_min_interval_s: float = 0.3
     settle_s: float = 1.5
     grid_cells: int = 75
@@ -177,6 +179,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         t0 = sim.time_s
         navigator.start(0.0, pose())
         nav_every = max(1, int(round(SAMPLE_RATE_HZ / settings.navigator_rate_hz)))
+        control_every = max(1, int(round(SAMPLE_RATE_HZ / settings.control_rate_hz)))
         odom_path = [pose()[:2]]
         snapshots = []
         next_snapshot = 0.0
@@ -185,7 +188,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             now = sim.time_s - t0
             q, qd = sim.joint_state()
             currents = sim.measured_currents_a()
-            for arm, ctl in arms.items():
+            for arm, ctl in (arms.items() if k % control_every == 0 else ()):
                 idx = arm_idx[arm]
                 cmd = ctl.update(now, q[idx], qd[idx], currents[idx])
                 if cmd.currents_a is not None:

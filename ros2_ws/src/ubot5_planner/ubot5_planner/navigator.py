@@ -3,7 +3,8 @@
 Drives at a constant speed along the steepest-descent direction of the harmonic function,
 with a turn rate proportional to the heading error; turns in place (zero speed, constant
 turn rate) when the error exceeds `turn_in_place_rad` until it is below `resume_drive_rad`;
-ramps the speed references linearly. On a bump (a contact event from a compliant
+ramps the speed references linearly (braking at `bump_decel_m_s2` on a bump). On a bump (a
+contact event from a compliant
 end-effector) it stops, backs up `backup_distance_m` by odometry along the gradient towards
 the high potential (facing downhill, reversing), then inserts every contact sensed since
 the bump into the planner, re-plans and goes on. Stops at a goal, or when no path is left.
@@ -41,7 +42,7 @@ class NavigatorError(ValueError):
 class NavigatorConfig:
     """Speeds [m/s], rates [rad/s], angles [rad], distances [m], times [s]."""
 
-    cruise_speed_m_s: float = 0.25
+    cruise_speed_m_s: float = 0.2
     turn_gain_per_s: float = 1.5
     max_turn_rate_rad_s: float = 0.8
     turn_in_place_rad: float = 0.7
@@ -49,6 +50,7 @@ class NavigatorConfig:
     turn_in_place_rate_rad_s: float = 0.6
     linear_accel_m_s2: float = 0.4
     linear_decel_m_s2: float = 1.0
+    bump_decel_m_s2: float = 3.0
     angular_accel_rad_s2: float = 3.0
     backup_distance_m: float = 0.15
     backup_speed_m_s: float = 0.1
@@ -229,7 +231,8 @@ class Navigator:
         elif self.state == "replanning":
             replanned = self._replan(now_s, (x, y, yaw))
         c = self.config
-        v = self._linear.toward(target_v, c.linear_accel_m_s2, c.linear_decel_m_s2, dt)
+        decel = c.bump_decel_m_s2 if self.state == "bumped" else c.linear_decel_m_s2
+        v = self._linear.toward(target_v, c.linear_accel_m_s2, decel, dt)
         w = self._angular.toward(target_w, c.angular_accel_rad_s2, c.angular_accel_rad_s2, dt)
         if self.state in ("arrived", "no_path", "stopped", "error", "idle"):
             v = self._linear.toward(0.0, c.linear_decel_m_s2, c.linear_decel_m_s2, dt)
