@@ -3,11 +3,11 @@
 Drives at a constant speed along the steepest-descent direction of the harmonic function,
 with a turn rate proportional to the heading error; turns in place (zero speed, constant
 turn rate) when the error exceeds `turn_in_place_rad` until it is below `resume_drive_rad`;
-ramps the speed references linearly (braking at `bump_decel_m_s2` on a bump). On a bump (a
-contact event from a compliant
-end-effector) it stops, backs up `backup_distance_m` by odometry along the gradient towards
-the high potential (facing downhill, reversing), then inserts every contact sensed since
-the bump into the planner, re-plans and goes on. Stops at a goal, or when no path is left.
+ramps the speed references linearly. On a bump (a contact event from a compliant
+end-effector) it stops (braking at `bump_decel_m_s2`), backs up `backup_distance_m` by
+odometry along the gradient towards the high potential (facing downhill, reversing), then
+inserts every contact sensed since the bump into the planner, re-plans and goes on. Stops at
+a goal, or when no path is left.
 
 `update()` takes the odometry pose in the grid frame and returns the body twist for
 /cmd_vel. Contacts come in through `on_contact()` (base-frame point and normal, as in
