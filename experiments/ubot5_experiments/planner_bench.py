@@ -1,5 +1,7 @@
 """The planner's solvers side by side (issue 6): the thesis's SOR (omega 1.9, absolute
-tolerance) and the production exact log-space solver, on open rooms and serpentine mazes of
+tolerance), a log-space Gauss-Seidel relaxation after Wray et al. (IROS 2016; stops when no
+log value changes by 1e-9; its largest relative error in phi against the exact solution is
+reported) and the production exact log-space solver, on open rooms and serpentine mazes of
 75 x 75, 150 x 150 and 300 x 300 cells, and the 75 x 75 re-solve after one bump.
 
 Per case: `reference_ms`, `solver_ms`, and whether each leaves a usable descent direction at
@@ -24,6 +26,9 @@ NAME = "planner_bench"
 DESCRIPTION = "harmonic planner: thesis SOR vs the exact log-space solver, 75/150/300 grids"
 
 SOR_TOLERANCE = 1e-6
+LOG_SPACE_TOLERANCE = 1e-9
+LOG_SPACE_CAP = {75: 20000, 150: 6000, 300: 1000}
+QUICK_LOG_SPACE_CAP = {75: 2000, 150: 500, 300: 100}
 SOR_CAP = {75: 20000, 150: 20000, 300: 8000}
 QUICK_SOR_CAP = {75: 3000, 150: 1000, 300: 300}
 BUMP_TRIALS = 40
@@ -104,9 +109,11 @@ def _bump_resolve(seed: int, trials: int, progress: Progress) -> dict:
 
 def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     from ubot5_planner.harmonic_solver import solve_log_potential
+    from ubot5_planner.log_space_reference import solve_log_space
     from ubot5_planner.sor_reference import solve_sor
 
     caps = QUICK_SOR_CAP if options.quick else SOR_CAP
+    log_caps = QUICK_LOG_SPACE_CAP if options.quick else LOG_SPACE_CAP
     sizes = (75, 150) if options.quick else (75, 150, 300)
     cases = list(_cases(sizes))
     metrics = {"cases": {}}
@@ -118,7 +125,11 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
             lambda labels=labels: solve_log_potential(labels), repeats)
         reference_ms, reference_wall_ms, ref = _time(lambda labels=labels, n=n: solve_sor(
             labels, omega=1.9, tolerance=SOR_TOLERANCE, max_iterations=caps[n]), 1)
+        log_ms, log_wall_ms, log_ref = _time(lambda labels=labels, n=n: solve_log_space(
+            labels, tolerance=LOG_SPACE_TOLERANCE, max_sweeps=log_caps[n]), 1)
         reachable = potential.reachable
+        log_error = np.abs(log_ref.log_phi[reachable] - potential.log_phi[reachable])
+        log_ok = _descent_everywhere(labels, reachable, log_ref.log_phi, True)
         solver_ok = _descent_everywhere(labels, reachable, potential.log_phi, True)
         reference_ok = _descent_everywhere(labels, reachable, ref.potential, False)
         deepest = float(potential.log_phi[reachable].min() / math.log(10))
@@ -127,11 +138,17 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
                 "reference_converged": ref.converged, "reference_ok": reference_ok,
                 "reference_flat_cells": int(((1.0 - ref.potential[reachable]) <= 0).sum()),
                 "reference_wall_ms": reference_wall_ms, "solver_wall_ms": solver_wall_ms,
+                "log_space_ms": log_ms, "log_space_sweeps": log_ref.sweeps,
+                "log_space_converged": log_ref.converged, "log_space_ok": log_ok,
+                "log_space_max_relative_error": float(np.expm1(log_error.max()))
+                if np.isfinite(log_error).all() else float("inf"),
                 "solver_ms": solver_ms, "solver_ok": solver_ok, "solver_levels": potential.levels,
                 "deepest_log10_phi": deepest,
                 "solver_mean_value_residual": _residual(labels, potential.log_phi)}
         metrics["cases"][name] = case
         rows.append((name, f"{reference_ms:.0f}", ref.iterations, reference_ok,
+                     f"{log_ms:.0f}", log_ref.sweeps, log_ok,
+                     f"{case['log_space_max_relative_error']:.1e}",
                      f"{solver_ms:.1f}", solver_ok, potential.levels, f"{deepest:.0f}"))
     progress.update("cases", len(cases), len(cases))
     metrics.update(_bump_resolve(options.seed, 10 if options.quick else BUMP_TRIALS, progress))
@@ -151,6 +168,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
              "banded Cholesky only adds contention."]
     return ExperimentResult(
         metrics=metrics,
-        table_header=("case", "reference_ms", "SOR iterations", "reference_ok", "solver_ms",
-                      "solver_ok", "solver levels", "deepest log10 phi"),
+        table_header=("case", "reference_ms", "SOR iterations", "reference_ok",
+                      "log-space GS ms", "sweeps", "log-space ok", "log-space phi error",
+                      "solver_ms", "solver_ok", "solver levels", "deepest log10 phi"),
         table_rows=rows, notes=notes)
