@@ -131,6 +131,9 @@ def test_services_grid_potential_and_path(probe, nodes):
     assert not bad.success and "outside" in bad.message
     empty = probe.call(SetGoals, "/planner/set_goals", SetGoals.Request(goals=[]))
     assert not empty.success
+    nan_start = probe.call(SetStart, "/planner/set_start",
+                           SetStart.Request(start=Point(x=float("nan"), y=0.0)))
+    assert not nan_start.success
     probe.clear("/planner/potential")
     ok = probe.call(SetGoals, "/planner/set_goals",
                     SetGoals.Request(goals=[Point(x=GOAL[0], y=GOAL[1])]))

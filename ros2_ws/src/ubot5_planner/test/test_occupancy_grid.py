@@ -22,6 +22,8 @@ def test_default_is_the_thesis_grid():
     assert g.cell_of(0.0, -2.45) == (0, 37)
     with pytest.raises(GridError):
         g.cell_of(2.6, 0.0)
+    with pytest.raises(GridError):
+        g.cell_of(float("nan"), 0.0)
 
 
 def test_bad_geometry_raises():

@@ -61,6 +61,8 @@ class GridGeometry:
 
     def cell_of(self, x_m: float, y_m: float) -> tuple[int, int]:
         """(row, col) of the cell holding a point; raises GridError outside the grid."""
+        if not (math.isfinite(x_m) and math.isfinite(y_m)):
+            raise GridError("position must be finite")
         col = math.floor((x_m - self.origin_x_m) / self.resolution_m)
         row = math.floor((y_m - self.origin_y_m) / self.resolution_m)
         if not (0 <= row < self.ny and 0 <= col < self.nx):
