@@ -17,7 +17,13 @@ component by component, not just in norm, down to the float64 underflow. Cells w
 underflows (below PEEL_THRESHOLD of the largest boundary value) are solved again as their
 own Dirichlet problem, their boundary being the cells already known (exactly, in log form),
 rescaled so that the largest boundary value is 1; each such level reaches another ~575
-natural-log units (250 decades) further down. Unreachable cells (no path to any goal) are
+natural-log units (250 decades) further down. The first level solves every connected
+cell; each further level solves only a window: the unknown
+cells within WINDOW_CELLS steps of the known ones, the rest held at 0 (a lower bound). A
+second right-hand side gives the harmonic measure w of that cut, which bounds what the cut
+can add (phi <= 1 there after rescaling); a cell is accepted only when w < CUT_RATIO x phi,
+so the window changes nothing at float64 precision, and each level stays small however
+long the maze. Unreachable cells (no path to any goal) are
 found by connected-component labelling before any solve, so "no path" costs no more than a
 path.
 
@@ -34,10 +40,13 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy import ndimage
 from scipy.linalg.lapack import dpbsv
+from scipy.sparse.csgraph import dijkstra
 
 from ubot5_planner.occupancy_grid import FREE, GOAL
 
 PEEL_THRESHOLD = 1e-250
+WINDOW_CELLS = 2048
+CUT_RATIO = 1e-17
 BANDED_MAX_WIDTH = 110
 _FOUR = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=bool)
 
@@ -86,18 +95,50 @@ def solve_log_potential(labels: np.ndarray) -> LogPotential:
     if unknown.size == 0:
         return result
     offsets = _neighbour_offsets(nx)
+    steps = WINDOW_CELLS
     while unknown.size:
         result.levels += 1
-        solved = _solve_level(flat_log, unknown, offsets, labels.shape)
+        window, cut = ((unknown, None) if result.levels == 1 else
+                       _window(flat_log, unknown, offsets, labels.size, steps))
+        solved, underflow = _solve_level(flat_log, window, offsets, labels.shape, cut)
+        if cut is not None and not underflow:
+            steps *= 4  # phi decays slowly here: the window, not float64, limited the level
+        if solved.size == 0 and cut is not None:
+            solved, _ = _solve_level(flat_log, unknown, offsets, labels.shape, None)
         if solved.size == 0:
             raise SolverError("no progress resolving the underflow region")
         unknown = np.setdiff1d(unknown, solved, assume_unique=True)
     return result
 
 
-def _solve_level(flat_log: np.ndarray, unknown: np.ndarray, offsets, shape) -> np.ndarray:
-    """One exact Dirichlet solve on `unknown` cells with the known cells as boundary; writes
-    the accurately resolved cells into `flat_log` and returns their indices."""
+def _window(flat_log: np.ndarray, unknown: np.ndarray, offsets, size: int, steps: int):
+    """The unknown cells within `steps` steps (through unknown cells) of a known cell, and a
+    mask of the unknown cells left out (None when none is)."""
+    count = unknown.size
+    if count <= steps:
+        return unknown, None
+    index = np.full(size, -1, dtype=np.int64)
+    index[unknown] = np.arange(count)
+    neighbours = np.stack([unknown + d for d in offsets])
+    inner = index[neighbours]
+    seeds = np.flatnonzero((np.isfinite(flat_log[neighbours]) & (inner < 0)).any(0))
+    coupled = inner >= 0
+    graph = sp.csr_matrix((np.ones(int(coupled.sum())), (np.nonzero(coupled)[1],
+                                                         inner[coupled])), shape=(count, count))
+    inside = np.isfinite(dijkstra(graph, indices=seeds, min_only=True, limit=steps))
+    if inside.all():
+        return unknown, None
+    cut = np.zeros(size, dtype=bool)
+    cut[unknown[~inside]] = True
+    return unknown[inside], cut
+
+
+def _solve_level(flat_log: np.ndarray, unknown: np.ndarray, offsets, shape,
+                 cut: np.ndarray | None) -> tuple[np.ndarray, bool]:
+    """One exact Dirichlet solve on `unknown` cells with the known cells as boundary (and the
+    `cut` cells at 0, bounded through their harmonic measure); writes the accurately resolved
+    cells into `flat_log`; returns their indices and whether some cell fell below the float64
+    range."""
     size = shape[0] * shape[1]
     count = unknown.size
     index = np.full(size, -1, dtype=np.int64)
@@ -107,6 +148,8 @@ def _solve_level(flat_log: np.ndarray, unknown: np.ndarray, offsets, shape) -> n
     known = np.isfinite(known_log) & (index[neighbours] < 0)
     scale = float(known_log[known].max())
     rhs = np.exp(np.where(known, known_log - scale, -np.inf)).sum(0)
+    if cut is not None:
+        rhs = np.stack([rhs, cut[neighbours].sum(0).astype(float)], axis=1)
     inner = index[neighbours]
     rows, cols = np.divmod(unknown, shape[1])
     r0, c0 = rows.min(), cols.min()
@@ -115,9 +158,13 @@ def _solve_level(flat_log: np.ndarray, unknown: np.ndarray, offsets, shape) -> n
         phi = _banded_solve(rows - r0, cols - c0, height, width, inner, rhs)
     else:
         phi = _sparse_solve(inner, rhs)
-    good = phi > PEEL_THRESHOLD
+    if cut is not None:
+        phi, measure = phi[:, 0], phi[:, 1]
+        good = (phi > PEEL_THRESHOLD) & (measure < CUT_RATIO * phi)
+    else:
+        good = phi > PEEL_THRESHOLD
     flat_log[unknown[good]] = np.log(phi[good]) + scale
-    return unknown[good]
+    return unknown[good], bool((phi <= PEEL_THRESHOLD).any())
 
 
 def _banded_solve(rows, cols, height, width, inner, rhs) -> np.ndarray:
@@ -136,7 +183,7 @@ def _banded_solve(rows, cols, height, width, inner, rhs) -> np.ndarray:
     # upper storage: A[i, j] (i < j) at band[width + i - j, j]
     band[width - 1, position[has_right] + 1] = -1.0
     band[0, position[has_up] + width] = -1.0
-    b = np.zeros(n)
+    b = np.zeros((n,) + rhs.shape[1:])
     b[position] = rhs
     _, x, info = dpbsv(band, b, lower=0, overwrite_ab=1, overwrite_b=1)
     if info != 0:
@@ -145,7 +192,7 @@ def _banded_solve(rows, cols, height, width, inner, rhs) -> np.ndarray:
 
 
 def _sparse_solve(inner, rhs) -> np.ndarray:
-    count = rhs.size
+    count = rhs.shape[0]
     coupled = inner >= 0
     rows = np.concatenate([np.arange(count), np.nonzero(coupled)[1]])
     cols = np.concatenate([np.arange(count), inner[coupled]])
