@@ -117,3 +117,29 @@ def test_reference_sor_agrees_where_it_is_precise_and_goes_flat_where_it_is_not(
     flat = solve_sor(serp, tolerance=1e-6, max_iterations=20000)
     u = flat.potential
     assert (u[serp == FREE] == 1.0).any()  # the thesis's potential saturates in float64
+
+
+def test_windowed_levels_match_the_closed_form_in_a_very_long_corridor():
+    length = 7000  # phi_7000 ~ 1e-4000: many levels, each solving a window of the corridor
+    labels = np.full((3, length + 3), BORDER, dtype=np.uint8)
+    labels[1, 1] = GOAL
+    labels[1, 2:length + 2] = FREE
+    result = solve_log_potential(labels)
+    assert result.levels > 5
+    t = math.acosh(2.0)
+    k = np.arange(1, length + 1)
+    exact = (-k * t + np.log1p(-np.exp(-2 * (length + 1 - k) * t))
+             - np.log1p(-np.exp(-2 * (length + 1) * t)))
+    np.testing.assert_allclose(result.log_phi[1, 2:length + 2], exact, rtol=1e-12)
+
+
+def test_windowed_levels_agree_with_whole_region_levels(monkeypatch):
+    import ubot5_planner.harmonic_solver as solver
+
+    labels = serpentine(150, 3)
+    windowed = solve_log_potential(labels)
+    monkeypatch.setattr(solver, "WINDOW_CELLS", 10**9)
+    whole = solve_log_potential(labels)
+    cells = whole.reachable
+    assert windowed.levels > 2
+    np.testing.assert_allclose(windowed.log_phi[cells], whole.log_phi[cells], rtol=1e-12)
