@@ -30,6 +30,7 @@ DESCRIPTION = "cross random unknown 5 m mazes by touch: success, path ratio, con
 DEFAULT_TRIALS = 20
 QUICK_TRIALS = 2
 QUICK_TIME_LIMIT_S = 60.0
+TIME_LIMIT_S = 300.0  # exploring every dead end of a 5 x 5 maze takes up to ~4 min
 
 
 def _trial(args):
@@ -80,7 +81,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     jobs = max(1, min(options.jobs, 2))
     if options.jobs > 2:
         progress.log("maze: --jobs capped at 2 (shared 2-core machine)")
-    time_limit = QUICK_TIME_LIMIT_S if options.quick else 180.0
+    time_limit = QUICK_TIME_LIMIT_S if options.quick else TIME_LIMIT_S
     seeds = [1000 * options.seed + k for k in range(trials)]
     plots = options.plots_dir
     tasks = [(s, time_limit, str(plots), k == 0) for k, s in enumerate(seeds)]

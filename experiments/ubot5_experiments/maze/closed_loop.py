@@ -32,7 +32,7 @@ FORCE_WINDOW_SAMPLES = 5
 
 @dataclass
 class TrialSettings:
-    time_limit_s: float = 180.0
+    time_limit_s: float = 300.0
     navigator_rate_hz: float = 50.0
     control_rate_hz: float = 250.0  # compliance controllers and contact detection
     contact_on_threshold_n: float = 2.0
