@@ -1,0 +1,318 @@
+"""The grasp state machine against an idealised pair of compliant point arms and a round object
+(a fake plant: exact kinematics, Coulomb friction at the contact, no dynamics)."""
+
+import math
+
+import numpy as np
+import pytest
+from ubot5_grasp.grasp_machine import (
+    ARMS,
+    REASON_CANCELLED,
+    REASON_LIMITS,
+    REASON_LOST,
+    REASON_NO_CONTACT,
+    GraspError,
+    GraspGoal,
+    GraspMachine,
+)
+from ubot5_grasp.grasp_settings import GraspSettings, GraspSettingsError
+from ubot5_grasp.wrench_residual import epsilon
+
+DT = 0.01
+K = 250.0  # spring stiffness [N/m]
+
+
+class FakeArms:
+    """Each end-effector is a point: compliant mode puts it at the minimum-energy point of its
+    spring outside a circle of radius `rho` (end-effector centres) with stick-slip friction
+    `mu`; endpoint mode moves it straight to its target."""
+
+    def __init__(self, center_xy, rho, mu=0.0, z=0.44):
+        self.center = np.asarray(center_xy, float)
+        self.rho = rho
+        self.mu = mu
+        self.present = True
+        self.arms = {}
+        for arm, y in (("left", 0.3), ("right", -0.3)):
+            x = np.array([0.1, y, z])
+            self.arms[arm] = dict(mode="hold", pending=None, x=x, e=x.copy(), eq_target=None,
+                                  ep_target=None, push=None)
+        self.pushes = 0
+
+    def apply(self, t, orders):
+        for arm, o in orders.items():
+            a = self.arms[arm]
+            if o.mode is not None:
+                a["pending"] = o.mode
+            if o.equilibrium_target_m is not None:
+                a["eq_target"] = np.asarray(o.equilibrium_target_m, float)
+            if o.endpoint_target_m is not None:
+                a["ep_target"] = np.asarray(o.endpoint_target_m, float)
+            if o.cancel_push:
+                a["push"] = None
+            if o.push is not None:
+                a["push"] = (t, o.push)
+                self.pushes += 1
+
+    def _push_force(self, a, t):
+        if a["push"] is None:
+            return np.zeros(3), False
+        t0, p = a["push"]
+        end = t0 + 2 * p.ramp_s + p.hold_s
+        if t >= end:
+            a["push"] = None
+            return np.zeros(3), False
+        s = t - t0
+        mag = p.magnitude_n * (min(1.0, s / p.ramp_s) if s < p.ramp_s + p.hold_s
+                               else (end - t) / p.ramp_s)
+        return mag * p.direction, True
+
+    def _inside(self, p):
+        return self.present and np.hypot(*(p[:2] - self.center)) < self.rho
+
+    def _on_circle(self, phi, z):
+        return np.r_[self.center + self.rho * np.array([math.cos(phi), math.sin(phi)]), z]
+
+    def _settle_on_surface(self, x, goal):
+        """Stick-slip on the circle toward the spring's goal point."""
+        phi_goal = math.atan2(*(goal[:2] - self.center)[::-1])
+        phi = math.atan2(*(x[:2] - self.center)[::-1])
+
+        def slips(angle):
+            f = K * (goal - self._on_circle(angle, goal[2]))
+            u = np.array([math.cos(angle), math.sin(angle), 0.0])
+            t = np.array([-math.sin(angle), math.cos(angle), 0.0])
+            return abs(f @ t) > self.mu * max(0.0, -(f @ u))
+
+        if np.hypot(*(x[:2] - self.center)) > self.rho + 1e-9 or not slips(phi):
+            if np.hypot(*(x[:2] - self.center)) > self.rho + 1e-9:
+                return self._on_circle(phi_goal, goal[2])
+            return self._on_circle(phi, goal[2])
+        delta = math.atan2(math.sin(phi_goal - phi), math.cos(phi_goal - phi))
+        lo, hi = 0.0, 1.0  # fraction of the way to the minimum-energy angle
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            if slips(phi + mid * delta):
+                lo = mid
+            else:
+                hi = mid
+        return self._on_circle(phi + hi * delta, goal[2])
+
+    def step(self, t):
+        from ubot5_grasp.grasp_machine import ArmSense
+
+        sense = {}
+        for arm, a in self.arms.items():
+            if a["pending"] is not None:
+                a["mode"], a["pending"] = a["pending"], None
+                a["e"] = a["x"].copy()
+            if a["mode"] == "compliant":
+                if a["eq_target"] is not None:
+                    delta = a["eq_target"] - a["e"]
+                    dist = np.linalg.norm(delta)
+                    a["e"] = a["e"] + delta * min(1.0, 0.1 * DT / max(dist, 1e-12))
+                f_push, active = self._push_force(a, t)
+                goal = a["e"] + f_push / K
+                if self._inside(goal):
+                    a["x"] = self._settle_on_surface(a["x"], goal)
+                else:
+                    a["x"] = goal
+            else:
+                active = False
+                if a["mode"] == "endpoint" and a["ep_target"] is not None:
+                    delta = a["ep_target"] - a["x"]
+                    dist = np.linalg.norm(delta)
+                    a["x"] = a["x"] + delta * min(1.0, 0.2 * DT / max(dist, 1e-12))
+                    if self._inside(a["x"]):
+                        a["x"] = self._settle_on_surface(a["x"], a["x"])
+                a["e"] = a["x"].copy()
+            sense[arm] = ArmSense(mode=a["mode"], endpoint_m=a["x"].copy(),
+                                  equilibrium_m=a["e"].copy(),
+                                  spring_force_n=-K * (a["x"] - a["e"]), profile_active=active)
+        return sense
+
+
+def run(machine, plant, t_end, t0=0.0, on_step=None):
+    t = t0
+    outputs = []
+    while t < t_end:
+        t += DT
+        sense = plant.step(t)
+        out = machine.step(t, sense)
+        plant.apply(t, out.orders)
+        outputs.append(out)
+        if on_step is not None:
+            on_step(t, out)
+        if out.outcome is not None:
+            break
+    return t, outputs
+
+
+def true_theta_error_deg(plant, record):
+    """Angle between each estimated normal and the true one at the estimated contact."""
+    errors = []
+    for contact in record.contacts:
+        d = contact.end_effector_m[:2] - plant.center
+        true_inward = -d / np.linalg.norm(d)
+        errors.append(math.degrees(math.acos(np.clip(contact.normal[:2] @ true_inward, -1, 1))))
+    return errors
+
+
+@pytest.mark.parametrize("offset, mu", [((0.0, 0.0), 0.0), ((0.03, 0.02), 0.0),
+                                        ((-0.03, -0.03), 0.5), ((0.02, -0.03), 1.0)])
+def test_probing_converges_then_squeezes_lifts_and_holds(offset, mu):
+    center = np.array([0.26, 0.0]) + np.array(offset)
+    plant = FakeArms(center, rho=0.14, mu=mu)
+    machine = GraspMachine(GraspSettings(hold_s=1.0))
+    machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
+    rows = []
+    t, outputs = run(machine, plant, 200.0,
+                     on_step=lambda t, out: out.record and rows.append(out.record))
+    outcome = outputs[-1].outcome
+    assert outcome is not None and outcome.success, outcome
+    assert machine.phase == "holding"
+    assert outcome.epsilon < 0.006
+    assert 1 <= outcome.probes_used <= 5
+    assert [r.probe for r in rows] == list(range(1, outcome.probes_used + 1))
+    for r in rows:
+        assert r.epsilon == pytest.approx(epsilon(*np.radians(r.theta_deg)))
+        assert max(true_theta_error_deg(plant, r)) < 3.0
+    assert outcome.lifted_height_m >= 0.07 - 1e-6
+    assert plant.pushes == 3 * 2 * outcome.probes_used
+    # Squeezed: each spring pushes inward with the squeeze force.
+    for arm in ARMS:
+        a = plant.arms[arm]
+        assert np.linalg.norm(K * (a["e"] - a["x"])[:2]) >= 16.0 - 0.2
+
+
+def test_the_first_probe_finds_the_contacts_of_a_centred_object():
+    plant = FakeArms([0.26, 0.0], rho=0.12)
+    machine = GraspMachine(GraspSettings(max_probes=1, hold_s=0.5))
+    machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
+    rows = []
+    run(machine, plant, 60.0, on_step=lambda t, out: out.record and rows.append(out.record))
+    # The start is reached to within the move tolerance, so the contacts lie a few degrees
+    # off the y axis; the estimate is that of the contact actually found.
+    assert rows[0].theta_deg == pytest.approx((90.0, 270.0), abs=6.0)
+    assert max(true_theta_error_deg(plant, rows[0])) < 0.1
+    assert rows[0].epsilon < 0.01
+    assert rows[0].radius_m == pytest.approx(0.12, abs=0.005)
+    assert rows[0].center_xy_m == pytest.approx([0.26, 0.0], abs=0.005)
+
+
+def test_no_object_means_no_contact_found_and_compliant_arms():
+    plant = FakeArms([0.26, 0.0], rho=0.12)
+    plant.present = False
+    machine = GraspMachine()
+    machine.start(GraspGoal(), 0.0)
+    _, outputs = run(machine, plant, 60.0)
+    outcome = outputs[-1].outcome
+    assert outcome is not None and not outcome.success
+    assert outcome.reason == REASON_NO_CONTACT
+    assert outcome.probes_used == 0
+    assert machine.phase == "done"
+    assert all(plant.arms[a]["mode"] == "compliant" for a in ARMS)
+
+
+def test_max_probes_reached_reports_limits():
+    plant = FakeArms([0.29, 0.03], rho=0.14, mu=0.5)
+    machine = GraspMachine(GraspSettings(residual_threshold=1e-6))
+    machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44]), max_probes=2), 0.0)
+    _, outputs = run(machine, plant, 100.0)
+    outcome = outputs[-1].outcome
+    assert outcome.reason == REASON_LIMITS and "2 probes" in outcome.message
+    assert outcome.probes_used == 2
+    assert len(outcome.contact_points_m) == 2 and len(outcome.contact_normals) == 2
+
+
+def test_cancel_while_probing_retreats_and_leaves_the_arms_compliant():
+    plant = FakeArms([0.26, 0.0], rho=0.14)
+    machine = GraspMachine()
+    machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
+    t = 0.0
+    while machine.phase != "push":
+        t += DT
+        plant.apply(t, machine.step(t, plant.step(t)).orders)
+    assert machine.cancel()
+    assert not machine.cancel()  # already winding down
+    _, outputs = run(machine, plant, t + 20.0, t0=t)
+    outcome = outputs[-1].outcome
+    assert outcome.reason == REASON_CANCELLED and not outcome.success
+    for arm in ARMS:
+        a = plant.arms[arm]
+        assert a["mode"] == "compliant"
+        assert np.hypot(*(a["x"][:2] - plant.center)) > plant.rho + 0.02  # clear of the object
+        assert a["push"] is None
+
+
+def test_cancel_while_holding_sets_down_before_letting_go():
+    plant = FakeArms([0.26, 0.0], rho=0.14)
+    machine = GraspMachine(GraspSettings(hold_s=30.0))
+    machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
+    t = 0.0
+    while machine.phase != "hold":
+        t += DT
+        plant.apply(t, machine.step(t, plant.step(t)).orders)
+    for _ in range(100):
+        t += DT
+        plant.apply(t, machine.step(t, plant.step(t)).orders)
+    lifted_z = plant.arms["left"]["x"][2]
+    assert lifted_z > 0.44 + 0.06
+    machine.cancel()
+    phases = []
+    _, outputs = run(machine, plant, t + 30.0, t0=t,
+                     on_step=lambda t, out: phases.append(machine.phase))
+    assert outputs[-1].outcome.reason == REASON_CANCELLED
+    assert "set_down" in phases and phases.index("set_down") < phases.index("release")
+    for arm in ARMS:
+        assert plant.arms[arm]["x"][2] == pytest.approx(0.44, abs=0.005)
+        assert plant.arms[arm]["mode"] == "compliant"
+
+
+def test_a_lost_object_is_reported():
+    plant = FakeArms([0.26, 0.0], rho=0.14)
+    machine = GraspMachine(GraspSettings(hold_s=10.0))
+    machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
+    t = 0.0
+    while machine.phase != "hold":
+        t += DT
+        plant.apply(t, machine.step(t, plant.step(t)).orders)
+    plant.present = False  # it slipped out
+    _, outputs = run(machine, plant, t + 30.0, t0=t)
+    assert outputs[-1].outcome.reason == REASON_LOST
+
+
+def test_release_after_success_and_goals_while_busy():
+    plant = FakeArms([0.26, 0.0], rho=0.14)
+    machine = GraspMachine(GraspSettings(hold_s=0.5))
+    goal = GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44]))
+    machine.start(goal, 0.0)
+    with pytest.raises(GraspError):
+        machine.start(goal, 0.0)
+    t, outputs = run(machine, plant, 200.0)
+    assert outputs[-1].outcome.success
+    with pytest.raises(GraspError, match="release"):
+        machine.start(goal, t)
+    assert machine.release()
+    _, outputs = run(machine, plant, t + 30.0, t0=t)
+    assert outputs[-1].outcome.message == "released"
+    assert machine.phase == "done"
+    machine.start(goal, t)  # a new grasp may start once released
+
+
+def test_bad_goals_and_inputs_raise():
+    machine = GraspMachine()
+    with pytest.raises(GraspError):
+        machine.start(GraspGoal(object_center_m=np.array([0.2, math.nan, 0.4])), 0.0)
+    with pytest.raises(GraspError):
+        machine.start(GraspGoal(residual_threshold=1.5), 0.0)
+    machine.start(GraspGoal(), 0.0)
+    plant = FakeArms([0.26, 0.0], rho=0.14)
+    sense = plant.step(0.01)
+    sense["left"].endpoint_m = np.array([0.0, math.nan, 0.0])
+    with pytest.raises(GraspError):
+        machine.step(0.01, sense)
+    with pytest.raises(GraspSettingsError):
+        GraspSettings(touch_deflection_m=0.05, probe_deflection_m=0.02)
+    with pytest.raises(GraspSettingsError):
+        GraspSettings(normal_source="guess")
