@@ -16,6 +16,8 @@ import pybullet_data
 
 END_EFFECTOR_LINKS = {"left": "left_end_effector", "right": "right_end_effector"}
 STAND_CLEARANCE_M = 0.01  # wheels this far above the floor when held in the stand
+BUCKET_PEDESTAL_MARGIN_M = 0.02  # a raised bucket's pedestal is this much wider (radius)
+PEDESTAL_FRICTION = 1.0
 
 
 class WorldError(ValueError):
@@ -187,20 +189,47 @@ class PyBulletWorld:
 
     def spawn_bucket(self, diameter_m: float, height_m: float, mass_kg: float,
                      lateral_friction: float, position_m: np.ndarray) -> str:
-        if min(diameter_m, height_m, mass_kg, lateral_friction) <= 0:
+        """A solid cylinder standing with its base centre at `position_m` (world) [m].
+
+        Above the floor (z > 0) it stands on a fixed round pedestal reaching up to its base,
+        `BUCKET_PEDESTAL_MARGIN_M` wider than the bucket, friction `PEDESTAL_FRICTION` (PyBullet
+        multiplies the two bodies' coefficients, so the bucket's own coefficient is the one
+        that counts against the pedestal and against the rubber end-effectors (1.0)).
+        """
+        position = np.asarray(position_m, dtype=float)
+        values = (diameter_m, height_m, mass_kg, lateral_friction)
+        if not (np.isfinite(values).all() and np.isfinite(position).all()
+                and position.shape == (3,)):
+            raise WorldError("bucket geometry, mass, friction and position must be finite")
+        if min(values) <= 0:
             raise WorldError("bucket diameter, height, mass and friction must be positive")
+        if position[2] < 0:
+            raise WorldError("the bucket's base must not be below the floor")
         radius = diameter_m / 2
-        shape = self._p.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius,
-                                             height=height_m)
-        visual = self._p.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius,
-                                           length=height_m, rgbaColor=(0.2, 0.4, 0.8, 1))
-        body = self._p.createMultiBody(
+        p = self._p
+        shape = p.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=height_m)
+        visual = p.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius, length=height_m,
+                                     rgbaColor=(0.2, 0.4, 0.8, 1))
+        body = p.createMultiBody(
             baseMass=mass_kg, baseCollisionShapeIndex=shape, baseVisualShapeIndex=visual,
-            basePosition=(float(position_m[0]), float(position_m[1]),
-                          float(position_m[2]) + height_m / 2))
-        self._p.changeDynamics(body, -1, lateralFriction=lateral_friction)
+            basePosition=(float(position[0]), float(position[1]),
+                          float(position[2]) + height_m / 2))
+        p.changeDynamics(body, -1, lateralFriction=lateral_friction)
+        bodies = [body]
+        if position[2] > 1e-6:
+            pedestal_radius = radius + BUCKET_PEDESTAL_MARGIN_M
+            shape = p.createCollisionShape(pybullet.GEOM_CYLINDER, radius=pedestal_radius,
+                                           height=float(position[2]))
+            visual = p.createVisualShape(pybullet.GEOM_CYLINDER, radius=pedestal_radius,
+                                         length=float(position[2]),
+                                         rgbaColor=(0.5, 0.5, 0.5, 1))
+            pedestal = p.createMultiBody(
+                baseMass=0.0, baseCollisionShapeIndex=shape, baseVisualShapeIndex=visual,
+                basePosition=(float(position[0]), float(position[1]), float(position[2]) / 2))
+            p.changeDynamics(pedestal, -1, lateralFriction=PEDESTAL_FRICTION)
+            bodies.append(pedestal)
         name = self._new_name("bucket")
-        self._objects[name] = [body]
+        self._objects[name] = bodies
         return name
 
     def remove_objects(self, names: list[str] | None = None) -> int:
@@ -217,6 +246,9 @@ class PyBulletWorld:
         return sorted(self._objects)
 
     def object_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """World position of the body's centre of mass [m] and orientation (x, y, z, w)."""
+        if name not in self._objects:
+            raise WorldError(f"unknown object '{name}' (spawned: {sorted(self._objects)})")
         body = self._objects[name][0]
         position, orientation = self._p.getBasePositionAndOrientation(body)
         return np.array(position), np.array(orientation)

@@ -20,7 +20,7 @@ from array import array
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Twist, WrenchStamped
+from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterValueException
@@ -81,6 +81,7 @@ class SimNode(Node):
             arm: self.create_publisher(WrenchStamped, f"/sim/truth/{arm}_arm/applied_force", 10)
             for arm in ("left", "right")}
         self._truth_pose_pub = self.create_publisher(Odometry, "/sim/truth/base_pose", 10)
+        self._truth_bucket_pub = self.create_publisher(PoseStamped, "/sim/truth/bucket_pose", 10)
 
         self.create_subscription(JointState, "joint_position_commands", self._on_position_command,
                                  COMMAND_QOS)
@@ -222,6 +223,21 @@ class SimNode(Node):
         (pose.pose.pose.orientation.x, pose.pose.pose.orientation.y,
          pose.pose.pose.orientation.z, pose.pose.pose.orientation.w) = orientation.tolist()
         self._truth_pose_pub.publish(pose)
+        self._publish_bucket_truth(stamp)
+
+    def _publish_bucket_truth(self, stamp: Time) -> None:
+        """The newest bucket's centre-of-mass pose in the world frame (while there is one)."""
+        bucket = self.sim.bucket_pose()
+        if bucket is None:
+            return
+        _, position, orientation = bucket
+        msg = PoseStamped()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self._params["world_frame_id"]
+        (msg.pose.position.x, msg.pose.position.y, msg.pose.position.z) = position.tolist()
+        (msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
+         msg.pose.orientation.w) = orientation.tolist()
+        self._truth_bucket_pub.publish(msg)
 
     # Commands -------------------------------------------------------------------------------
     def _warn(self, text: str) -> None:

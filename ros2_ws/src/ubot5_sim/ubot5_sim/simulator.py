@@ -23,6 +23,9 @@ from ubot5_sim.pybullet_world import END_EFFECTOR_LINKS, PyBulletWorld, WallSegm
 from ubot5_sim.servo import MotorServo, ServoMode
 
 WHEEL_JOINTS = ("left_wheel_joint", "right_wheel_joint")
+# In front of the robot in the stand, its base 0.38 m up on a pedestal: the end-effectors
+# reach its sides at about shoulder height minus 0.1 m.
+DEFAULT_BUCKET_POSITION_M = (0.25, 0.0, 0.38)
 
 
 class SimCommandError(ValueError):
@@ -273,9 +276,21 @@ class Ubot5Simulator:
 
     def spawn_bucket(self, diameter_m: float = 0.2032, height_m: float = 0.25,
                      mass_kg: float = 1.88, lateral_friction: float = 0.8,
-                     position_m=(0.45, 0.0, 0.0)) -> str:
+                     position_m=DEFAULT_BUCKET_POSITION_M) -> str:
+        """The thesis's bucket (6.3: about 8 in across, 1.88 kg): a cylinder with its base
+        centre at `position_m` (world) [m]; above the floor it stands on a fixed pedestal."""
         return self.world.spawn_bucket(diameter_m, height_m, mass_kg, lateral_friction,
                                        np.asarray(position_m, dtype=float))
+
+    def bucket_pose(self) -> tuple[str, np.ndarray, np.ndarray] | None:
+        """Truth (evaluation only): the newest bucket's name, centre-of-mass position [m] and
+        orientation (x, y, z, w) in the world frame; None when there is no bucket."""
+        buckets = [n for n in self.world.object_names() if n.startswith("bucket_")]
+        if not buckets:
+            return None
+        name = max(buckets, key=lambda n: int(n.rsplit("_", 1)[1]))
+        position, orientation = self.world.object_pose(name)
+        return name, position, orientation
 
     def remove_objects(self, names=None) -> int:
         return self.world.remove_objects(list(names) if names else None)
