@@ -17,11 +17,12 @@ setup(
     zip_safe=True,
     maintainer="uBot-5 ROS maintainers",
     maintainer_email="maintainers@ubot5-ros.dev",
-    description="Bimanual grasp-by-probing action server (not implemented yet).",
+    description="Bimanual grasp-by-probing action server (thesis chapter 6) for the uBot-5.",
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
+            "grasp = ubot5_grasp.grasp_node:main",
         ],
     },
 )

@@ -108,6 +108,7 @@ class ArmOrder:
     endpoint_target_m: np.ndarray | None = None
     push: Push | None = None
     cancel_push: bool = False
+    tare: bool = False  # the arm rests free of contact: tare the endpoint-force estimate now
 
 
 @dataclass(frozen=True)
@@ -207,6 +208,7 @@ class GraspMachine:
         self._sense: dict[str, ArmSense] = {}
         self._entry_pending = False
         self._request: str | None = None
+        self._request_message: str | None = None
         self._reset_goal_state()
 
     # -- public ------------------------------------------------------------------------------
@@ -271,13 +273,15 @@ class GraspMachine:
         self._travel_limit = s.max_probe_travel_m
         self._enter("move_to_start", t_s)
 
-    def cancel(self, reason: str = REASON_CANCELLED) -> bool:
+    def cancel(self, reason: str = REASON_CANCELLED, message: str | None = None) -> bool:
         """Stop at the next step: set the object down if lifted, relax the squeeze, leave the
-        arms compliant. The outcome (failure, `reason`) comes once the arms are clear.
+        arms compliant. The outcome (failure, `reason`, `message`) comes once the arms are
+        clear. Drivers also abort this way when an order fails (reason "limits reached").
         False when there is nothing to cancel (idle, done, or already winding down)."""
         if not self.busy or self._pending is not None or self._request is not None:
             return False
         self._request = reason
+        self._request_message = message
         return True
 
     def release(self) -> bool:
@@ -308,8 +312,8 @@ class GraspMachine:
         if request == "release" and self.holding:
             self._finish_after_release(t_s, True, "", "released")
         elif request is not None and self.busy and self._pending is None:
-            self._finish_after_release(t_s, False, request,
-                                       f"{request} in phase {self._phase}")
+            message = self._request_message or f"{request} in phase {self._phase}"
+            self._finish_after_release(t_s, False, request, message)
         else:
             handler = getattr(self, f"_run_{self._phase}", None)
             if handler is not None:
@@ -428,13 +432,18 @@ class GraspMachine:
             self._order(arm).endpoint_target_m = self._probe[arm].start_m.copy()
         errors = [float(np.linalg.norm(sense[a].endpoint_m - self._probe[a].start_m))
                   for a in ARMS]
-        if max(errors) <= MOVE_TOLERANCE_M:
-            self._enter("enter_compliant", t_s)
+        if max(errors) <= MOVE_TOLERANCE_M:  # there: let the arms come to rest
+            if self._settle_start is None:
+                self._settle_start = t_s
+            if t_s - self._settle_start >= self.settings.settle_s:
+                self._enter("enter_compliant", t_s)
         elif self._elapsed(t_s) > self.settings.move_timeout_s:
             self._fail(t_s, REASON_LIMITS, "probe start not reached within "
                        f"{self.settings.move_timeout_s:g} s (off by {max(errors):.3f} m)")
 
     def _enter_enter_compliant(self, t_s: float) -> None:
+        for arm in ARMS:
+            self._order(arm).tare = True
         self._set_mode("compliant")
 
     def _run_enter_compliant(self, t_s: float, sense) -> None:

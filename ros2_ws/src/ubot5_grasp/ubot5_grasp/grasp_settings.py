@@ -17,24 +17,25 @@ class GraspSettingsError(ValueError):
 
 @dataclass(frozen=True)
 class GraspSettings:
-    # Where to search when the goal gives no object centre: centre of the object at the grasp
-    # plane [m] (base frame), and the half-width of the first probe's start (|y| from it).
-    default_center_m: tuple = (0.26, 0.0, 0.44)
+    # Where to search when the goal gives no object centre: the object's axis at the grasp
+    # plane [m] (base frame; the simulator's default bucket), and the half-width of the first
+    # probe's start (|y| from it).
+    default_center_m: tuple = (0.23, 0.0, 0.495)
     approach_half_width_m: float = 0.25
     # Grasp plane = object centre z + this fraction of the object height (above the centre of
     # mass, so the held object hangs below the contact line).
-    grasp_height_fraction: float = 0.15
+    grasp_height_fraction: float = 0.2
     # Probing (6.2.2).
     probe_speed_m_s: float = 0.04
-    touch_deflection_m: float = 0.012  # an arm waits here until the other arm touches too
+    touch_deflection_m: float = 0.008  # an arm waits here until the other arm touches too
     probe_deflection_m: float = 0.02  # the thesis's 2 cm
     max_probe_travel_m: float = 0.22  # no contact within this travel: "no contact found"
     approach_clearance_m: float = 0.03  # later probes start this far outside the surface
     settle_s: float = 0.3
-    push_force_n: float = 5.0  # the thesis used 7 N
+    push_force_n: float = 7.0  # the thesis's 7 N
     push_ramp_s: float = 0.5  # up and down: about a second per push
     push_hold_s: float = 0.0
-    push_settle_s: float = 0.4
+    push_settle_s: float = 0.3
     push_count: int = 3  # positions recorded after the last two
     # Which normal the grasp controller uses: "chord" (perpendicular to the chord through the
     # recorded positions; the thesis's when they are closer than min_chord_m),
@@ -51,10 +52,10 @@ class GraspSettings:
     retract_tolerance_m: float = 0.015
     # Squeeze, lift, hold.
     squeeze_force_n: float = 16.0
-    squeeze_speed_m_s: float = 0.04
+    squeeze_speed_m_s: float = 0.06
     max_squeeze_travel_m: float = 0.15
     lift_height_m: float = 0.07
-    lift_speed_m_s: float = 0.03
+    lift_speed_m_s: float = 0.05
     max_extra_lift_m: float = 0.06  # equilibria may rise this much above lift_height_m
     hold_s: float = 5.0
     # Lost: an arm's squeeze compression falls below this fraction of its value after the
@@ -76,9 +77,9 @@ class GraspSettings:
                     "max_squeeze_travel_m", "lift_height_m", "lift_speed_m_s",
                     "release_clearance_m", "move_timeout_s", "mode_timeout_s",
                     "approach_timeout_s", "push_timeout_s", "lift_timeout_s")
-        non_negative = ("min_chord_m", "approach_clearance_m", "settle_s", "push_force_n", "push_hold_s",
-                        "push_settle_s", "sphere_radius_m", "max_extra_lift_m", "hold_s",
-                        "grasp_height_fraction")
+        non_negative = ("min_chord_m", "approach_clearance_m", "settle_s", "push_force_n",
+                        "push_hold_s", "push_settle_s", "sphere_radius_m", "max_extra_lift_m",
+                        "hold_s", "grasp_height_fraction")
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name in positive + non_negative:
@@ -103,3 +104,58 @@ class GraspSettings:
             raise GraspSettingsError(f"normal_source must be one of {NORMAL_SOURCES}")
         if not 0 < self.lost_compression_fraction < 1:
             raise GraspSettingsError("lost_compression_fraction must be in (0, 1)")
+
+
+# The `grasp` node's parameter for each setting: (description, low, high) (None: no range).
+DESCRIPTIONS = {
+    "default_center_m": ("search here when a goal gives no object centre: the object's axis "
+                         "at the grasp plane (x, y, z) [m], base frame", None, None),
+    "approach_half_width_m": ("first probe starts this far either side of the centre [m]",
+                              0.05, 0.5),
+    "grasp_height_fraction": ("grasp plane = object centre z + this fraction of its height",
+                              0.0, 0.5),
+    "probe_speed_m_s": ("equilibrium speed along the probe path [m/s]", 0.005, 0.2),
+    "touch_deflection_m": ("deflection at which an arm waits for the other to touch [m]",
+                           0.001, 0.1),
+    "probe_deflection_m": ("deflection that ends the probe motion (thesis: 2 cm) [m]",
+                           0.002, 0.1),
+    "max_probe_travel_m": ("no contact within this much probing: no contact found [m]",
+                           0.01, 0.5),
+    "approach_clearance_m": ("later probes start this far outside the surface [m]", 0.0, 0.2),
+    "settle_s": ("rest time before probing, pushing and lifting [s]", 0.0, 5.0),
+    "push_force_n": ("tangential push magnitude (thesis: 7 N) [N]", 0.0, 20.0),
+    "push_ramp_s": ("tangential push ramp up, and down, time [s]", 0.05, 5.0),
+    "push_hold_s": ("tangential push hold time at full force [s]", 0.0, 5.0),
+    "push_settle_s": ("rest after each push before recording [s]", 0.0, 5.0),
+    "push_count": ("tangential pushes per probe (positions recorded after the last two)",
+                   2, 10),
+    "normal_source": ("normal the grasp controller uses: chord, displacement (thesis) or force",
+                      None, None),
+    "min_chord_m": ("the chord normal needs the recorded positions this far apart [m]",
+                    0.0, 0.1),
+    "sphere_radius_m": ("end-effector sphere radius [m]", 0.0, 0.2),
+    "residual_threshold": ("converged when epsilon falls below this (goal default)", 1e-6, 0.99),
+    "max_probes": ("probes before giving up (goal default)", 1, 100),
+    "step_gain": ("pseudo-inverse step: d epsilon = -step_gain * epsilon", 0.01, 10.0),
+    "max_step_rad": ("largest contact-angle step per probe [rad]", 0.01, 1.5),
+    "retract_speed_m_s": ("equilibrium speed backing off a probe and releasing [m/s]",
+                          0.005, 0.5),
+    "retract_tolerance_m": ("a retreat is done within this distance of the probe start [m]",
+                            0.001, 0.1),
+    "squeeze_force_n": ("spring force each arm squeezes with (goal default) [N]", 0.5, 40.0),
+    "squeeze_speed_m_s": ("equilibrium speed while squeezing [m/s]", 0.005, 0.5),
+    "max_squeeze_travel_m": ("equilibria move at most this far to squeeze [m]", 0.01, 0.5),
+    "lift_height_m": ("lift the end-effectors this much (goal default) [m]", 0.005, 0.3),
+    "lift_speed_m_s": ("equilibrium speed while lifting and setting down [m/s]", 0.005, 0.5),
+    "max_extra_lift_m": ("equilibria may rise this much beyond the lift height [m]", 0.0, 0.3),
+    "hold_s": ("hold the object up this long before reporting success [s]", 0.0, 600.0),
+    "lost_compression_fraction": ("object lost when an arm's squeeze deflection falls below "
+                                  "this fraction of its value after squeezing", 0.01, 0.99),
+    "release_clearance_m": ("let go by moving the equilibria this far out of the object [m]",
+                            0.005, 0.3),
+    "move_timeout_s": ("time limit of endpoint moves and retreats [s]", 0.5, 120.0),
+    "mode_timeout_s": ("time limit for the controller to switch modes [s]", 0.1, 30.0),
+    "approach_timeout_s": ("time limit of one probe's approach [s]", 0.5, 300.0),
+    "push_timeout_s": ("a push must end this long after its profile [s]", 0.1, 60.0),
+    "lift_timeout_s": ("time limit of lifting and setting down [s]", 0.5, 120.0),
+}

@@ -23,9 +23,9 @@ from ubot5_sim.pybullet_world import END_EFFECTOR_LINKS, PyBulletWorld, WallSegm
 from ubot5_sim.servo import MotorServo, ServoMode
 
 WHEEL_JOINTS = ("left_wheel_joint", "right_wheel_joint")
-# In front of the robot in the stand, its base 0.38 m up on a pedestal: the end-effectors
-# reach its sides at about shoulder height minus 0.1 m.
-DEFAULT_BUCKET_POSITION_M = (0.25, 0.0, 0.38)
+# In front of the robot in the stand (5 cm from the torso), its base 0.43 m up on a pedestal:
+# the end-effectors reach its sides about 5 cm below shoulder height.
+DEFAULT_BUCKET_POSITION_M = (0.23, 0.0, 0.43)
 
 
 class SimCommandError(ValueError):

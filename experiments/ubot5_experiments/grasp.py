@@ -1,0 +1,210 @@
+"""Bimanual grasping by probing (thesis chapter 6), in-process: `scripts/experiment grasp`.
+
+Each trial puts a free-standing bucket (diameter 0.15-0.30 m, mass 0.5-2.0 kg, friction
+0.5-1.0, its centre up to 3 cm from where the goal says it is) on a pedestal in front of the
+robot in the stand, and runs the `grasp` node's state machine (ubot5_grasp) on the
+compliance controller cores (ubot5_driver) and the force estimator core (ubot5_force); the
+software sees encoders and measured motor currents only. The simulator's truth scores it
+(grasp_scoring). `--seed N`: the robot (its hardware errors) and the trials' draws.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing
+from dataclasses import dataclass
+
+import numpy as np
+
+from ubot5_experiments.framework import ExperimentOptions, ExperimentResult, Progress
+
+NAME = "grasp"
+DESCRIPTION = "grasp by probing: free-standing buckets, success, probes, epsilon, displacement"
+DEFAULT_TRIALS = 20
+QUICK_TRIALS = 2
+TARGETS = {"success_rate": 0.95, "median_probes": 6, "median_object_displacement_m": 0.02,
+           "median_normal_error_deg": 10.0}
+DIAMETER_M = (0.15, 0.30)
+MASS_KG = (0.5, 2.0)
+FRICTION = (0.5, 1.0)
+MAX_OFFSET_M = 0.03
+
+
+@dataclass(frozen=True)
+class _Task:
+    seed: int
+    index: int
+    spec: object
+    gains_path: str | None
+
+
+def draw_buckets(seed: int, trials: int) -> list:
+    from ubot5_experiments.grasp_harness import BucketSpec
+
+    rng = np.random.default_rng(seed + 7_000_001)
+    specs = []
+    for _ in range(trials):
+        radius, angle = MAX_OFFSET_M * math.sqrt(rng.uniform()), rng.uniform(0, 2 * math.pi)
+        specs.append(BucketSpec(diameter_m=float(rng.uniform(*DIAMETER_M)),
+                                mass_kg=float(rng.uniform(*MASS_KG)),
+                                friction=float(rng.uniform(*FRICTION)),
+                                offset_xy_m=(radius * math.cos(angle), radius * math.sin(angle))))
+    return specs
+
+
+def compliance_config():
+    """The compliance controller's settings for grasping (the demo passes the same to the
+    compliance_controller_node): currents up to 2x the continuous rating while the thermal
+    model allows it, 80 % of the calibrated stiction compensated, the squeezing posture in
+    the null space of endpoint moves."""
+    from ubot5_driver.arm_compliance import ComplianceConfig
+
+    from ubot5_experiments.grasp_harness import GRASP_POSTURE_RAD
+
+    return ComplianceConfig(current_limit_fraction=2.0, friction_compensation_fraction=0.8,
+                            posture_rad=GRASP_POSTURE_RAD)
+
+
+def _gains(path: str | None):
+    if path is None:
+        return None, None
+    from ubot5_driver.gain_calibration import load_gains
+    from ubot5_force.force_estimator import load_joint_gains
+
+    return load_gains(path), load_joint_gains(path)
+
+
+def _run_task(task: _Task):
+    from ubot5_experiments.grasp_harness import run_trial
+
+    gains, estimator_gains = _gains(task.gains_path)
+    log = run_trial(task.seed, task.spec, None, compliance_config(), gains, estimator_gains)
+    return task.index, log
+
+
+def _gains_path(options: ExperimentOptions, progress: Progress) -> str | None:
+    """The robot's calibrated joint torque gains: the installed file for seed 0 (it was
+    produced for that robot), else a calibration run through the robot's own interfaces
+    (cached in the plots directory)."""
+    from ubot5_driver.gain_calibration import default_gains_path
+
+    if options.seed == 0:
+        path = default_gains_path()
+        return None if path is None else str(path)
+    cached = options.plots_dir / f"joint_torque_gains_seed{options.seed}.yaml"
+    if cached.is_file():
+        return str(cached)
+    from ubot5_experiments import calibrate_gains
+    from ubot5_experiments.framework import ExperimentOptions as Options
+
+    progress.log(f"calibrating the joint torque gains of robot seed {options.seed} "
+                 "(once; cached)")
+    calibrate_gains.run(Options(seed=options.seed, plots_dir=options.plots_dir / "calibration",
+                                quick=options.quick), progress)
+    produced = options.plots_dir / "calibration" / "joint_torque_gains.yaml"
+    cached.write_text(produced.read_text())
+    return str(cached)
+
+
+def _median(values) -> float:
+    values = [v for v in values if v is not None and math.isfinite(v)]
+    return float(np.median(values)) if values else float("nan")
+
+
+def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
+    from ubot5_experiments.grasp_report import write_reports
+    from ubot5_experiments.grasp_scoring import score_trial
+
+    out = options.plots_dir
+    out.mkdir(parents=True, exist_ok=True)
+    trials = options.trials or (QUICK_TRIALS if options.quick else DEFAULT_TRIALS)
+    specs = draw_buckets(options.seed, trials)
+    gains_path = _gains_path(options, progress)
+    progress.log(f"{trials} trials on robot seed {options.seed}, {options.jobs} job(s); gains "
+                 f"{gains_path or 'nominal'}")
+    tasks = [_Task(options.seed, i, spec, gains_path) for i, spec in enumerate(specs)]
+    logs = [None] * trials
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(max(1, min(options.jobs, trials))) as pool:
+        for done, (index, log) in enumerate(pool.imap_unordered(_run_task, tasks), 1):
+            logs[index] = log
+            score = score_trial(log)
+            progress.update("trials", done, trials,
+                            f"#{index}: {'ok' if score['success'] else 'FAIL'} "
+                            f"({score['probes']} probes, {score['reason'] or 'held'}, "
+                            f"{log.wall_s:.0f} s)")
+    scores = [score_trial(log) for log in logs]
+    all_errors = {k: [e for s in scores for e in s["normal_errors"][k]]
+                  for k in ("used", "thesis", "chord", "force")}
+    probes = [s["probes"] for s in scores]
+    successes = sum(s["success"] for s in scores)
+    metrics = {
+        "trials": trials,
+        "successes": successes,
+        "success_rate": successes / trials,
+        "median_probes": _median(probes),
+        "max_probes": int(max(probes)) if probes else 0,
+        "median_final_epsilon": _median([s["final_epsilon"] for s in scores]),
+        "median_object_displacement_m": _median([s["displacement_m"] for s in scores]),
+        "max_object_displacement_m": float(max(s["displacement_m"] for s in scores)),
+        "median_normal_error_deg": _median(all_errors["used"]),
+        "median_thesis_normal_error_deg": _median(all_errors["thesis"]),
+        "median_chord_normal_error_deg": _median(all_errors["chord"]),
+        "median_force_normal_error_deg": _median(all_errors["force"]),
+        "peak_probe_force_n": float(max(s["peak_probe_force_n"] for s in scores)),
+        "median_lift_m": _median([s["lift_m"] for s in scores]),
+        "median_slip_m": _median([s["slip_m"] for s in scores]),
+        "reported_successes": sum(s["reported_success"] for s in scores),
+        "failure_reasons": {r: sum(1 for s in scores if not s["success"]
+                                   and (s["reason"] or "slipped (truth)") == r)
+                            for r in sorted({s["reason"] or "slipped (truth)"
+                                             for s in scores if not s["success"]})},
+        "robot_seed": options.seed,
+        "gains": gains_path or "nominal",
+    }
+    metrics["targets"] = TARGETS
+    metrics["targets_met"] = {
+        "success_rate": metrics["success_rate"] >= TARGETS["success_rate"],
+        "median_probes": metrics["median_probes"] <= TARGETS["median_probes"],
+        "median_object_displacement_m": (metrics["median_object_displacement_m"]
+                                         <= TARGETS["median_object_displacement_m"]),
+        "median_normal_error_deg": (metrics["median_normal_error_deg"]
+                                    <= TARGETS["median_normal_error_deg"]),
+    }
+    (out / "trials.json").write_text(json.dumps(
+        [{k: v for k, v in s.items() if k != "normal_errors"} for s in scores], indent=2))
+    artifacts = [out / "trials.json", *write_reports(logs, scores, out)]
+    rows = [(i, f"{s['diameter_m']:.3f}", f"{s['mass_kg']:.2f}", f"{s['friction']:.2f}",
+             f"{100 * s['offset_m']:.1f}", f"{s['required_squeeze_n']:.1f}", s["probes"],
+             f"{s['final_epsilon']:.4f}", f"{100 * s['displacement_m']:.1f}",
+             f"{s['median_normal_error_deg']:.1f}", f"{s['peak_probe_force_n']:.1f}",
+             f"{100 * s['lift_m']:.1f}" if math.isfinite(s["lift_m"]) else "-",
+             f"{1000 * s['slip_m']:.1f}" if math.isfinite(s["slip_m"]) else "-",
+             "yes" if s["success"] else "no", s["reason"] or ("held" if s["success"]
+                                                              else "slipped"))
+            for i, s in enumerate(scores)]
+    met = metrics["targets_met"]
+    notes = [
+        f"success {successes}/{trials} = {100 * metrics['success_rate']:.0f} % (target >= 95 %,"
+        f" {'met' if met['success_rate'] else 'not met'}); the grasp machine reported "
+        f"{metrics['reported_successes']} successes",
+        f"median probes {metrics['median_probes']:g} (target <= 6, "
+        f"{'met' if met['median_probes'] else 'not met'}), max {metrics['max_probes']}",
+        "median object displacement while probing "
+        f"{100 * metrics['median_object_displacement_m']:.2f} cm (target <= 2 cm, "
+        f"{'met' if met['median_object_displacement_m'] else 'not met'}),"
+        f" max {100 * metrics['max_object_displacement_m']:.1f} cm",
+        f"median normal error {metrics['median_normal_error_deg']:.1f} deg (target <= 10 deg, "
+        f"{'met' if met['median_normal_error_deg'] else 'not met'}); thesis normal "
+        f"{metrics['median_thesis_normal_error_deg']:.1f} deg, force normal "
+        f"{metrics['median_force_normal_error_deg']:.1f} deg",
+        f"peak contact force while probing {metrics['peak_probe_force_n']:.1f} N; failure "
+        f"reasons {metrics['failure_reasons']}",
+    ]
+    return ExperimentResult(
+        metrics=metrics,
+        table_header=("trial", "diam [m]", "mass [kg]", "mu", "offset [cm]",
+                      "needs [N]", "probes", "final eps", "disp [cm]", "normal err [deg]",
+                      "peak F [N]", "lift [cm]", "slip [mm]", "success", "reason"),
+        table_rows=rows, artifacts=artifacts, notes=notes)

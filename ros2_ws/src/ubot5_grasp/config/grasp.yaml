@@ -1,0 +1,47 @@
+# Parameters of ubot5_grasp's grasp node (ros2 run ubot5_grasp grasp --ros-args
+# --params-file install/ubot5_grasp/share/ubot5_grasp/config/grasp.yaml).
+# Units in the names: [m], [m/s], [N], [s], [rad]; base frame (REP 103/105).
+grasp:
+  ros__parameters:
+    control_rate_hz: 50.0        # grasp machine steps [Hz]
+    base_frame_id: base_link
+    second_goal_policy: reject   # a goal while one runs: reject | preempt
+    use_force_normals: true      # {arm}_arm/wrench_filtered for the force normal
+    max_input_age_s: 0.5         # older compliance states pause the grasp [s]
+    default_center_m: [0.23, 0.0, 0.495]
+    approach_half_width_m: 0.25
+    grasp_height_fraction: 0.2
+    probe_speed_m_s: 0.04
+    touch_deflection_m: 0.008
+    probe_deflection_m: 0.02
+    max_probe_travel_m: 0.22
+    approach_clearance_m: 0.03
+    settle_s: 0.3
+    push_force_n: 7.0
+    push_ramp_s: 0.5
+    push_hold_s: 0.0
+    push_settle_s: 0.3
+    push_count: 3
+    normal_source: chord
+    min_chord_m: 0.01
+    sphere_radius_m: 0.04
+    residual_threshold: 0.006
+    max_probes: 8
+    step_gain: 1.6
+    max_step_rad: 0.436332
+    retract_speed_m_s: 0.08
+    retract_tolerance_m: 0.015
+    squeeze_force_n: 16.0
+    squeeze_speed_m_s: 0.06
+    max_squeeze_travel_m: 0.15
+    lift_height_m: 0.07
+    lift_speed_m_s: 0.05
+    max_extra_lift_m: 0.06
+    hold_s: 5.0
+    lost_compression_fraction: 0.35
+    release_clearance_m: 0.04
+    move_timeout_s: 8.0
+    mode_timeout_s: 2.0
+    approach_timeout_s: 15.0
+    push_timeout_s: 4.0
+    lift_timeout_s: 10.0
