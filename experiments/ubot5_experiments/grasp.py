@@ -14,6 +14,7 @@ import json
 import math
 import multiprocessing
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -29,6 +30,7 @@ DIAMETER_M = (0.15, 0.30)
 MASS_KG = (0.5, 2.0)
 FRICTION = (0.5, 1.0)
 MAX_OFFSET_M = 0.03
+CURRENT_LIMIT_FRACTION = 2.0
 
 
 @dataclass(frozen=True)
@@ -54,16 +56,29 @@ def draw_buckets(seed: int, trials: int) -> list:
 
 
 def compliance_config():
-    """The compliance controller's settings for grasping (the demo passes the same to the
-    compliance_controller_node): currents up to 2x the continuous rating while the thermal
-    model allows it, 80 % of the calibrated stiction compensated, the squeezing posture in
-    the null space of endpoint moves."""
+    """The compliance controller's settings as its node runs them (the node's YAML file),
+    with currents up to twice the continuous rating while the thermal model allows it
+    (`current_limit_fraction: 2.0`, which the demo passes to the node too): the pan and twist
+    motors cannot squeeze more than ~7 N at their 1.4 A rating."""
+    import yaml
+    from ament_index_python.packages import get_package_share_directory
     from ubot5_driver.arm_compliance import ComplianceConfig
+    from ubot5_driver.virtual_spring import SpringGains
 
-    from ubot5_experiments.grasp_harness import GRASP_POSTURE_RAD
-
-    return ComplianceConfig(current_limit_fraction=2.0, friction_compensation_fraction=0.8,
-                            posture_rad=GRASP_POSTURE_RAD)
+    path = (Path(get_package_share_directory("ubot5_driver")) / "config"
+            / "compliance_controller_node.yaml")
+    p = yaml.safe_load(path.read_text())["compliance_controller_node"]["ros__parameters"]
+    springs = SpringGains(**{k: p[k] for k in (
+        "radial_stiffness_n_per_m", "vertical_stiffness_up_n_per_m",
+        "vertical_stiffness_down_n_per_m", "horizontal_damping_n_s_per_m",
+        "vertical_damping_n_s_per_m", "max_force_n")})
+    keys = ("gravity_source", "equilibrium_speed_m_s", "endpoint_speed_m_s",
+            "endpoint_time_constant_s", "null_space_gain_per_s", "target_tolerance_m",
+            "blend_s", "watchdog_timeout_s", "friction_compensation_fraction",
+            "coulomb_compensation_fraction", "end_effector_radius_m")
+    return ComplianceConfig(springs=springs, **{k: p[k] for k in keys},
+                            hold_stiffness_a_per_rad=tuple(p["hold_stiffness_a_per_rad"]),
+                            current_limit_fraction=CURRENT_LIMIT_FRACTION)
 
 
 def _gains(path: str | None):

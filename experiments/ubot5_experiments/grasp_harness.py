@@ -18,11 +18,6 @@ CONTROL_STEPS = 4  # physics steps per control cycle: 500 Hz at 2 kHz
 MACHINE_EVERY = 5  # control cycles per grasp-machine step: 100 Hz
 LOG_EVERY = 10  # control cycles per logged sample: 50 Hz
 ARMS = ("left", "right")
-# Where the arms wait (end-effector centres, base frame [m]): beside and behind any bucket.
-READY_POINTS_M = {"left": (0.12, 0.27, 0.47), "right": (0.12, -0.27, 0.47)}
-# Null-space posture of endpoint moves (tilt, pan, twist, elbow) [rad]: the arm posture that
-# squeezes hardest at the default bucket's sides with the pan and twist motors' currents.
-GRASP_POSTURE_RAD = (0.6, 0.1, -0.3, 0.3)
 # Torso front (x) of the robot in the base frame [m] and the gap left before a bucket.
 TORSO_FRONT_M = 0.08
 BUCKET_GAP_M = 0.05
@@ -54,23 +49,6 @@ class TrialLog:
     truth_at_record: list = field(default_factory=list)  # bucket centre (world) per probe
     touching: set = field(default_factory=set)  # robot links that touched the bucket
     wall_s: float = 0.0
-
-
-def ready_posture_rad(arm: str) -> np.ndarray:
-    """Joint angles (tilt, pan, twist, elbow) putting the end-effector at READY_POINTS_M,
-    the solution nearest a forward-bent arm."""
-    from scipy.optimize import least_squares
-    from ubot5_force.arm_kinematics import forward_kinematics, load_arm
-
-    geom = load_arm(arm)
-    target = np.asarray(READY_POINTS_M[arm], dtype=float)
-    guess = np.asarray(GRASP_POSTURE_RAD, dtype=float)
-    result = least_squares(lambda q: np.r_[forward_kinematics(geom, q) - target,
-                                           0.01 * (q - guess)],
-                           guess, bounds=(geom.lower, geom.upper))
-    if np.linalg.norm(forward_kinematics(geom, result.x) - target) > 2e-3:
-        raise RuntimeError(f"{arm} ready point {target} not reachable")
-    return result.x
 
 
 class _Truth:
@@ -205,15 +183,11 @@ def run_trial(seed: int, spec: BucketSpec, settings=None, compliance_config=None
     import time
 
     from ubot5_grasp.grasp_machine import REASON_LIMITS, GraspGoal, GraspMachine
+    from ubot5_grasp.ready_posture import load_ready_posture
     from ubot5_sim.simulator import SimConfig, Ubot5Simulator
 
     wall0 = time.monotonic()
-    initial = {}
-    for arm in ARMS:
-        from ubot5_force.arm_model import arm_joint_names
-
-        initial.update(dict(zip(arm_joint_names(arm), ready_posture_rad(arm))))
-    sim = Ubot5Simulator(SimConfig(seed=seed, initial_positions_rad=initial))
+    sim = Ubot5Simulator(SimConfig(seed=seed, initial_positions_rad=load_ready_posture()))
     try:
         base = np.array([0.0, 0.0, sim.world.base_height_m])  # base_link in the stand
         nominal = spec.nominal_center_xy_m()

@@ -23,6 +23,7 @@ setup(
     entry_points={
         "console_scripts": [
             "grasp = ubot5_grasp.grasp_node:main",
+            "grasp_client = ubot5_grasp.grasp_client:main",
         ],
     },
 )

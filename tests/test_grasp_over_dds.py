@@ -1,0 +1,129 @@
+"""The grasp action server over DDS, through the node graph (simulator, motor interface,
+compliance controller, grasp server): a goal is accepted and a second one rejected while it
+runs, the first probe comes back as feedback (a Table 6.1 row), and a cancel leaves the arms
+compliant and clear of the bucket with reason "cancelled"."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+from action_msgs.msg import GoalStatus
+from conftest import ROOT, ActionSide, NodeProcess
+from geometry_msgs.msg import Point
+from sensor_msgs.msg import JointState
+from ubot5_interfaces.action import Grasp
+from ubot5_interfaces.msg import ComplianceState
+from ubot5_interfaces.srv import SpawnBucket
+
+ROS2 = ROOT / "scripts" / "bin" / "ros2"
+GRASP_CONFIG = ROOT / "ros2_ws" / "src" / "ubot5_grasp" / "config" / "grasp.yaml"
+# The simulator's default bucket: base centre (0.23, 0, 0.43) m in the world, 0.25 m tall;
+# base_link is 0.11 m above the floor in the stand.
+BUCKET_CENTER_BASE = (0.23, 0.0, 0.43 + 0.125 - 0.11)
+BUCKET_RADIUS_M = 0.2032 / 2
+
+
+@pytest.fixture(scope="module")
+def stack(probe):
+    """Simulator at half real time (a loaded machine keeps up), current gateway, compliance
+    controller (currents up to twice the rating, as for grasping) and the grasp server."""
+    procs = [NodeProcess(ROOT / "scripts" / "sim.sh", "-p", "seed:=0", "-p",
+                         "real_time_factor:=0.5", log_name="grasp_sim")]
+    probe.subscribe(JointState, "/joint_states")
+    try:
+        probe.wait_for("/joint_states", count=10, timeout_s=30.0)
+        procs.append(NodeProcess(ROS2, "run", "ubot5_driver", "motor_interface_node",
+                                 log_name="grasp_gateway"))
+        procs.append(NodeProcess(ROS2, "run", "ubot5_driver", "compliance_controller_node",
+                                 "--ros-args", "-p", "use_sim_time:=true", "-p",
+                                 "age_reference:=clock", "-p", "current_limit_fraction:=2.0",
+                                 log_name="grasp_compliance"))
+        procs.append(NodeProcess(ROS2, "run", "ubot5_grasp", "grasp", "--ros-args",
+                                 "--params-file", str(GRASP_CONFIG), log_name="grasp_server"))
+        for arm in ("left", "right"):
+            probe.subscribe(ComplianceState, f"/{arm}_arm/compliance_state", qos=10)
+            probe.wait_for(f"/{arm}_arm/compliance_state", count=5, timeout_s=40.0)
+    except AssertionError as exc:
+        logs = "\n".join(p.output()[-3000:] for p in procs)
+        for p in reversed(procs):
+            p.stop()
+        raise AssertionError(f"{exc}\n{logs}") from None
+    yield procs
+    for p in reversed(procs):
+        p.stop()
+
+
+def _sim_time(probe) -> float:
+    stamp = probe.messages("/left_arm/compliance_state")[-1].header.stamp
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def _wait_sim(probe, seconds: float, wall_timeout_s: float = 60.0) -> None:
+    start = _sim_time(probe)
+    deadline = time.monotonic() + wall_timeout_s
+    while _sim_time(probe) < start + seconds:
+        assert time.monotonic() < deadline, "simulated time stopped"
+        time.sleep(0.05)
+
+
+def _goal() -> Grasp.Goal:
+    goal = Grasp.Goal(use_object_center=True, object_height_m=0.25)
+    goal.object_center = Point(x=BUCKET_CENTER_BASE[0], y=BUCKET_CENTER_BASE[1],
+                               z=BUCKET_CENTER_BASE[2])
+    return goal
+
+
+def test_grasp_round_trip_with_feedback_and_cancel(stack, probe):
+    from ubot5_grasp.ready_posture import load_ready_posture
+
+    posture = load_ready_posture()
+    pub = probe.publisher(JointState, "/joint_position_commands")
+    time.sleep(0.3)
+    pub.publish(JointState(name=list(posture), position=list(posture.values())))
+    _wait_sim(probe, 1.5)
+    spawned = probe.call(SpawnBucket, "/sim/spawn_bucket", SpawnBucket.Request())
+    assert spawned.success, spawned.message
+
+    side = ActionSide(probe, Grasp, "grasp")
+    feedback = []
+    try:
+        assert side.client.wait_for_server(timeout_sec=20.0)
+        bad = _goal()
+        bad.object_center.x = math.nan
+        rejected = side.wait(side.client.send_goal_async(bad), 20.0, "NaN goal")
+        assert not rejected.accepted
+        handle = side.wait(side.client.send_goal_async(_goal(), feedback_callback=feedback.append),
+                           20.0, "goal")
+        assert handle.accepted
+        second = side.wait(side.client.send_goal_async(_goal()), 20.0, "second goal")
+        assert not second.accepted  # second_goal_policy: reject
+        deadline = time.monotonic() + 60.0
+        while not any(f.feedback.phase == "probe" for f in feedback):
+            assert time.monotonic() < deadline, "no probe feedback within 60 s"
+            side.spin_for(0.1)
+        row = next(f.feedback for f in feedback if f.feedback.phase == "probe")
+        assert row.probe == 1
+        # The left arm touches the bucket's +y side, the right arm its -y side.
+        assert 45.0 < row.theta_1_deg < 135.0 and 225.0 < row.theta_2_deg < 315.0
+        assert 0.0 <= row.epsilon <= 1.0
+        assert len(row.contact_points) == 2 and len(row.contact_normals) == 2
+        for point, normal in zip(row.contact_points, row.contact_normals):
+            radial = np.hypot(point.x - BUCKET_CENTER_BASE[0], point.y - BUCKET_CENTER_BASE[1])
+            assert abs(radial - BUCKET_RADIUS_M) < 0.03
+            assert np.hypot(normal.x, normal.y) == pytest.approx(1.0, abs=1e-6)
+        cancel = side.wait(handle.cancel_goal_async(), 20.0, "cancel")
+        assert cancel.goals_canceling
+        done = side.wait(handle.get_result_async(), 60.0, "result after cancel")
+    finally:
+        side.close()
+    assert done.status == GoalStatus.STATUS_CANCELED
+    assert not done.result.success and done.result.reason == "cancelled"
+    assert done.result.probes_used >= 1
+    _wait_sim(probe, 0.3)
+    for arm in ("left", "right"):
+        state = probe.messages(f"/{arm}_arm/compliance_state")[-1]
+        assert state.mode == "compliant"
+        p = state.endpoint_position
+        clearance = np.hypot(p.x - BUCKET_CENTER_BASE[0], p.y - BUCKET_CENTER_BASE[1])
+        assert clearance > BUCKET_RADIUS_M + 0.04  # released: off the bucket's surface
