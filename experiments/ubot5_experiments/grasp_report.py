@@ -152,7 +152,19 @@ def _plots(logs, scores, out: Path) -> list[Path]:
     return paths
 
 
+def write_series(logs, out: Path) -> Path:
+    """Each trial's 50 Hz time series (truth and software side) as trials/trial_NN.npz."""
+    folder = out / "trials"
+    folder.mkdir(parents=True, exist_ok=True)
+    for i, log in enumerate(logs):
+        arrays = {k: np.asarray(v) for k, v in log.samples.items() if k != "phase"}
+        arrays["phase"] = np.asarray(log.samples["phase"], dtype=str)
+        np.savez_compressed(folder / f"trial_{i:02d}.npz", **arrays)
+    return folder
+
+
 def write_reports(logs, scores, out: Path) -> list[Path]:
     table = out / "table_6_1.md"
     table.write_text(table_6_1(logs))
-    return [table, write_csv(out / "trials.csv", scores), *_plots(logs, scores, out)]
+    return [table, write_csv(out / "trials.csv", scores), write_series(logs, out),
+            *_plots(logs, scores, out)]

@@ -12,12 +12,12 @@ grasp:
     approach_half_width_m: 0.25
     grasp_height_fraction: 0.2
     probe_speed_m_s: 0.04
-    touch_deflection_m: 0.008
-    probe_deflection_m: 0.02
+    touch_deflection_m: 0.006
+    probe_deflection_m: 0.012
     max_probe_travel_m: 0.22
     approach_clearance_m: 0.03
     settle_s: 0.3
-    push_force_n: 7.0
+    push_force_n: 6.0
     push_ramp_s: 0.5
     push_hold_s: 0.0
     push_settle_s: 0.3

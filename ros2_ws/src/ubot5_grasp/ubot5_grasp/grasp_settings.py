@@ -27,12 +27,12 @@ class GraspSettings:
     grasp_height_fraction: float = 0.2
     # Probing (6.2.2).
     probe_speed_m_s: float = 0.04
-    touch_deflection_m: float = 0.008  # an arm waits here until the other arm touches too
-    probe_deflection_m: float = 0.02  # the thesis's 2 cm
+    touch_deflection_m: float = 0.006  # an arm waits here until the other arm touches too
+    probe_deflection_m: float = 0.012  # the thesis: 2 cm (with 7 N pushes)
     max_probe_travel_m: float = 0.22  # no contact within this travel: "no contact found"
     approach_clearance_m: float = 0.03  # later probes start this far outside the surface
     settle_s: float = 0.3
-    push_force_n: float = 7.0  # the thesis's 7 N
+    push_force_n: float = 6.0  # the thesis: 7 N
     push_ramp_s: float = 0.5  # up and down: about a second per push
     push_hold_s: float = 0.0
     push_settle_s: float = 0.3
