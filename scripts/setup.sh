@@ -30,6 +30,28 @@ if [ ! -x "$venv/bin/python" ]; then
   fi
 fi
 
+# The operator console's end-to-end test drives Debian's Chromium (a test tool's own browser
+# download does not work offline). Installed when missing, as root with apt-get; otherwise a
+# message says how, and that test skips. UBOT5_SKIP_BROWSER=1 leaves it out.
+if [ "${UBOT5_SKIP_BROWSER:-0}" = 1 ]; then
+  say "browser for the console test: skipped (UBOT5_SKIP_BROWSER=1)"
+elif [ -x /usr/bin/chromium ] && [ -x /usr/bin/chromedriver ]; then
+  say "browser for the console test: $(/usr/bin/chromium --version 2>/dev/null || echo chromium)"
+elif [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+  say "installing Debian's chromium and chromium-driver for the console's browser test"
+  if DEBIAN_FRONTEND=noninteractive apt-get update -qq \
+     && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+          chromium chromium-driver >/dev/null; then
+    say "browser for the console test: $(/usr/bin/chromium --version 2>/dev/null)"
+  else
+    say "WARNING: apt-get could not install chromium chromium-driver: the console's browser" \
+        "test will skip (outside CI) or fail (CI=true)"
+  fi
+else
+  say "no /usr/bin/chromium: the console's browser test will skip. To run it, install" \
+      "Debian's browser: sudo apt-get install chromium chromium-driver"
+fi
+
 reqs=("$root/requirements.txt")
 [ "$stock_ros" = 1 ] || reqs+=("$root/requirements-ros.txt")
 stamp="$venv/.ubot5-requirements"

@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# The operator console: a web page to watch and steer the robot (ubot5_console console_node).
+#   scripts/console.sh [--stack] [ROS arguments...]
+# Prints the page's URL (default http://localhost:8090/). ROS arguments go to the node, e.g.
+#   scripts/console.sh -p port:=8091        scripts/console.sh -p host:=0.0.0.0
+# --stack also starts the simulated robot and the nodes whose data the page shows (simulator,
+# motor interface, force estimator, and the planner and navigator where installed), with logs
+# in results/console_logs/; Ctrl-C stops everything.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+stack=0
+ros_args=()
+for arg in "$@"; do
+  case "$arg" in
+    --stack) stack=1 ;;
+    -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
+    *) ros_args+=("$arg") ;;
+  esac
+done
+set +u
+# shellcheck source=/dev/null
+source "$root/scripts/env.sh"
+set -u
+
+share() { python -c "from ament_index_python.packages import get_package_share_directory as d; print(d('$1'))"; }
+prefix() { python -c "from ament_index_python.packages import get_package_prefix as d; print(d('$1'))"; }
+
+pids=()
+cleanup() {
+  for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+}
+trap cleanup EXIT INT TERM
+
+if [ "$stack" = 1 ]; then
+  logs="${UBOT5_LOG_DIR:-$root/results/console_logs}"
+  mkdir -p "$logs"
+  echo "[console] starting the simulator (log: $logs/sim.log)"
+  "$root/scripts/sim.sh" > "$logs/sim.log" 2>&1 &
+  pids+=($!)
+  start_node() {  # package executable: started when installed, with its config file if any
+    local exe
+    exe="$(prefix "$1")/lib/$1/$2"
+    [ -x "$exe" ] || { echo "[console] $1 $2 is not installed: not started"; return 0; }
+    local params=()
+    [ -f "$(share "$1")/config/$2.yaml" ] && params=(--ros-args --params-file "$(share "$1")/config/$2.yaml")
+    echo "[console] starting $2 (log: $logs/$2.log)"
+    ros2 run "$1" "$2" "${params[@]}" > "$logs/$2.log" 2>&1 &
+    pids+=($!)
+  }
+  start_node ubot5_driver motor_interface_node
+  start_node ubot5_force force_estimator_node
+  start_node ubot5_planner planner_node
+  start_node ubot5_planner navigator_node
+fi
+
+echo "[console] starting the operator console; it prints its URL when it listens"
+ros2 run ubot5_console console_node --ros-args \
+  --params-file "$(share ubot5_console)/config/console_node.yaml" "${ros_args[@]}" &
+pids+=($!)
+wait "${pids[-1]}"
