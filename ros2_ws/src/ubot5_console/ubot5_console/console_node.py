@@ -41,6 +41,7 @@ from rclpy.action import ActionClient
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Image, JointState
 from std_srvs.srv import Trigger
 from ubot5_interfaces.action import Grasp
@@ -61,6 +62,7 @@ from ubot5_console.grasp_progress import (
 )
 from ubot5_console.latest_sampler import LatestSampler
 from ubot5_console.map_layers import MapLayerError
+from ubot5_console.path_cdr import PathCdrError, path_points
 from ubot5_console.rolling_history import RollingHistory
 from ubot5_console.stream_health import OK, StreamHealth
 from ubot5_console.web_server import ConsoleServer, WebServerError
@@ -215,8 +217,7 @@ class ConsoleNode(Node):
             ("grid", OccupancyGrid, "planner/grid", LATCHED_QOS, self._convert_grid, None),
             ("potential", Image, "planner/potential", LATCHED_QOS,
              lambda m: views.potential_view(m, self._geometry), None),
-            ("path", PathMsg, "planner/path", LATCHED_QOS,
-             lambda m: views.path_view(m, frame(), p["max_path_points"]), None),
+            ("path", PathMsg, "planner/path", LATCHED_QOS, self._convert_path, None),
             ("start", PointStamped, "planner/start", LATCHED_QOS,
              lambda m: views.start_view(m, frame()), None),
             ("goals", PoseArray, "planner/goals", LATCHED_QOS, self._convert_goals, None),
@@ -240,7 +241,8 @@ class ConsoleNode(Node):
             ]
         streams = {}
         for key, msg_type, topic, qos, convert, stale_after in specs:
-            sampler = LatestSampler(self._sampler_node, msg_type, topic, qos)
+            sampler = LatestSampler(self._sampler_node, msg_type, topic, qos,
+                                    raw=key == "path")
             health = StreamHealth(topic, stale_after if stale_after else math.inf)
             streams[key] = _Stream(key, sampler, convert, health, latched=stale_after is None)
         return streams
@@ -252,6 +254,14 @@ class ConsoleNode(Node):
         geometry, payload = views.grid_view(msg, self._p["max_grid_cells"])
         self._geometry = geometry
         return payload
+
+    def _convert_path(self, raw: bytes):
+        if raw[:2] != b"\x00\x01":  # not little-endian CDR: the slow, general way
+            return views.path_view(deserialize_message(raw, PathMsg), self._grid_frame(),
+                                   self._p["max_path_points"])
+        frame_id, points = path_points(raw)
+        return views.path_points_view(frame_id, points, self._grid_frame(),
+                                      self._p["max_path_points"])
 
     def _convert_goals(self, msg):
         goals = views.goals_view(msg, self._grid_frame())
@@ -275,7 +285,7 @@ class ConsoleNode(Node):
             try:
                 stream.value = stream.convert(msg)
                 stream.health.received(now)
-            except (views.MessageError, MapLayerError) as exc:
+            except (views.MessageError, MapLayerError, PathCdrError) as exc:
                 stream.value = None
                 stream.health.rejected(now, str(exc))
                 self._warn(stream.key, f"{stream.sampler.resolved_topic}: not shown: {exc}")
@@ -352,8 +362,11 @@ class ConsoleNode(Node):
         self._wake.trigger()
 
     def _reply(self, client_key: int, request_id: str, ok: bool, message: str) -> None:
-        (self.get_logger().info if ok else self.get_logger().warning)(
-            f"page request {request_id or '-'}: {message}")
+        text = f"page request {request_id or '-'}: {message}"
+        if ok:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
         self._server.reply(client_key, {"id": request_id, "ok": ok, "message": message})
 
     def _drain_commands(self) -> None:
@@ -499,6 +512,7 @@ class ConsoleNode(Node):
             self._reply(key, rid, False, "grasp: the server refused to cancel")
 
     def destroy_node(self):
+        self._server.quiet()  # the context may be shut down already (Ctrl-C)
         self._server.stop()
         self._sampler_node.destroy_node()
         return super().destroy_node()

@@ -15,13 +15,15 @@ from rclpy.qos import HistoryPolicy, QoSProfile
 
 class LatestSampler:
     """Subscribes `node` (one that no executor spins) to `topic` with `qos` cut to a history of
-    one sample."""
+    one sample; `raw`: take the serialized bytes instead of a message."""
 
-    def __init__(self, node, msg_type, topic: str, qos: QoSProfile):
+    def __init__(self, node, msg_type, topic: str, qos: QoSProfile, raw: bool = False):
         one = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=qos.reliability,
                          durability=qos.durability)
         self.topic = topic
-        self._subscription = node.create_subscription(msg_type, topic, self._unused, one)
+        self.raw = raw
+        self._subscription = node.create_subscription(msg_type, topic, self._unused, one,
+                                                      raw=raw)
 
     @staticmethod
     def _unused(_msg) -> None:  # pragma: no cover - never spun
@@ -32,8 +34,8 @@ class LatestSampler:
         return self._subscription.topic_name
 
     def take(self):
-        """The newest message since the last take, or None."""
+        """The newest message (or its bytes) since the last take, or None."""
         sub = self._subscription
         with sub.handle:
-            taken = sub.handle.take_message(sub.msg_type, False)
+            taken = sub.handle.take_message(sub.msg_type, self.raw)
         return None if taken is None else taken[0]

@@ -92,6 +92,9 @@ def image_32fc1(width: int, height: int, step: int, encoding: str, is_bigendian:
         raise MapLayerError(f"potential image of {len(data)} bytes is too short for "
                             f"{width} x {height} at step {step}")
     dtype = np.dtype(">f4" if is_bigendian else "<f4")
+    if step % 4 == 0 and len(data) >= step * height:
+        return np.frombuffer(data, dtype=dtype, count=height * step // 4).reshape(
+            height, step // 4)[:, :width].astype(np.float32)
     rows = [np.frombuffer(data, dtype=dtype, count=width, offset=r * step) for r in range(height)]
     return np.vstack(rows).astype(np.float32)
 

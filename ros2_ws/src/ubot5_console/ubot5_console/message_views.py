@@ -119,10 +119,16 @@ def potential_view(image, geometry: GridGeometry | None) -> dict:
 
 def path_view(path, grid_frame: str | None, max_points: int) -> dict:
     """nav_msgs/Path -> {"points": [[x, y], ...] [m], "frame_id"}."""
-    if path.poses:
-        _check_frame(path.header.frame_id, grid_frame, "path")
     points = [(p.pose.position.x, p.pose.position.y) for p in path.poses]
-    return {"points": path_payload(points, max_points), "frame_id": path.header.frame_id}
+    return path_points_view(path.header.frame_id, points, grid_frame, max_points)
+
+
+def path_points_view(frame_id: str, points_xy, grid_frame: str | None,
+                     max_points: int) -> dict:
+    """A path's frame and (n, 2) points [m] -> {"points": [[x, y], ...], "frame_id"}."""
+    if len(points_xy):
+        _check_frame(frame_id, grid_frame, "path")
+    return {"points": path_payload(points_xy, max_points), "frame_id": frame_id}
 
 
 def start_view(point, grid_frame: str | None) -> dict:

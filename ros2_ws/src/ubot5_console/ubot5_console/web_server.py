@@ -110,6 +110,10 @@ class ConsoleServer:
         return {"clients": len(clients),
                 "skipped_publishes": sum(c.cursor.skipped_publishes for c in clients)}
 
+    def quiet(self) -> None:
+        """No more log lines (for shutdown)."""
+        self._log = lambda _text: None
+
     def stop(self) -> None:
         loop = self._loop
         if loop is None:

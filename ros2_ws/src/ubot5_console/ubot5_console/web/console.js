@@ -32,8 +32,8 @@ const S = {
   nextId: 1,
   pending: new Map(),
   dirty: true,
-  stats: { states: 0, stateArrivals: [], latencyMs: [], renderMs: [], maxGapMs: 0,
-    messages: 0 },
+  stats: { states: 0, stateArrivals: [], latencyMs: [], poseAgeMs: [], renderMs: [],
+    maxGapMs: 0, messages: 0 },
 };
 
 const gridView = new MapView($('grid-canvas'), 'grid', onMapClick);
@@ -103,9 +103,12 @@ function onState(msg) {
   S.state = msg;
   S.stats.states += 1;
   S.stats.stateArrivals.push(now);
-  S.stats.latencyMs.push(Date.now() - 1000 * msg.t);
-  for (const list of [S.stats.stateArrivals, S.stats.latencyMs]) {
-    if (list.length > 400) list.splice(0, list.length - 400);
+  const latency = Date.now() - 1000 * msg.t;
+  S.stats.latencyMs.push(latency);
+  const pose = msg.health.pose;
+  S.stats.poseAgeMs.push(pose && pose.state === 'ok' ? latency + 1000 * pose.age_s : null);
+  for (const list of [S.stats.stateArrivals, S.stats.latencyMs, S.stats.poseAgeMs]) {
+    if (list.length > 6000) list.splice(0, list.length - 6000);
   }
   for (const [key, value] of Object.entries(msg.values)) S.last[key] = value;
 }
@@ -124,8 +127,9 @@ function connectionHealth() {
 function measuredRateHz() {
   const arrivals = S.stats.stateArrivals;
   const now = performance.now();
-  const recent = arrivals.filter((t) => t > now - 2000);
-  return recent.length / 2;
+  let n = 0;
+  for (let k = arrivals.length - 1; k >= 0 && arrivals[k] > now - 2000; k--) n++;
+  return n / 2;
 }
 
 // -- requests ---------------------------------------------------------------------------
@@ -459,7 +463,7 @@ function render() {
     drawPlots();
     drawGrasp();
     S.stats.renderMs.push(performance.now() - t0);
-    if (S.stats.renderMs.length > 400) S.stats.renderMs.splice(0, 200);
+    if (S.stats.renderMs.length > 6000) S.stats.renderMs.splice(0, 1000);
   }
   requestAnimationFrame(render);
 }
@@ -475,7 +479,8 @@ window.ubot5Console = {
   rows: () => S.rows.length,
   stats: () => ({
     states: S.stats.states, messages: S.stats.messages, rateHz: measuredRateHz(),
-    latencyMs: [...S.stats.latencyMs], renderMs: [...S.stats.renderMs],
+    arrivalsMs: [...S.stats.stateArrivals], latencyMs: [...S.stats.latencyMs],
+    poseAgeMs: [...S.stats.poseAgeMs], renderMs: [...S.stats.renderMs],
     maxGapMs: S.stats.maxGapMs,
   }),
   health: (key) => health(key),
