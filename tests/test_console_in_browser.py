@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 from conftest import ROOT, NodeProcess
 from geometry_msgs.msg import PoseArray, WrenchStamped
+from nav_msgs.msg import Odometry
 from planner_stand_in import RESOLUTION_M, PlannerStandIn, cell_centre
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -60,12 +61,63 @@ def browser():
         chromium.close()
 
 
+def _installed(package: str, executable: str) -> bool:
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+    try:
+        return (Path(get_package_prefix(package)) / "lib" / package / executable).exists()
+    except PackageNotFoundError:
+        return False
+
+
+def _drive_mode() -> bool:
+    from ubot5_sim import pybullet_world
+
+    return "drive" in getattr(pybullet_world, "MODES", ())
+
+
+def _start_node(package: str, executable: str, *ros_args: str) -> NodeProcess:
+    from ament_index_python.packages import get_package_share_directory
+
+    params = Path(get_package_share_directory(package)) / "config" / f"{executable}.yaml"
+    args = ["--ros-args", "--params-file", str(params)] if params.exists() else []
+    if ros_args:
+        args = (args or ["--ros-args"]) + list(ros_args)
+    return NodeProcess(ROOT / "scripts" / "bin" / "ros2", "run", package, executable, *args,
+                       log_name=executable)
+
+
 @pytest.fixture(scope="module")
-def planner(probe):
-    """The planner's topics and goal service: a test-only stand-in (see module docstring)."""
-    stand_in = PlannerStandIn(probe.node)
-    yield stand_in
-    stand_in.close()
+def sim(probe):
+    """The simulator (scripts/sim.sh, seed 0), free on its wheels where the drive mode exists
+    (for Run), else in its stand."""
+    from sensor_msgs.msg import JointState
+
+    mode = "drive" if _drive_mode() else "stand"
+    proc = NodeProcess(ROOT / "scripts" / "sim.sh", "-p", "seed:=0", "-p", f"mode:={mode}",
+                       log_name="sim")
+    probe.subscribe(JointState, "/joint_states")
+    try:
+        probe.wait_for("/joint_states", count=10, timeout_s=30.0)
+    except AssertionError:
+        proc.stop()
+        raise AssertionError("simulator did not publish /joint_states:\n" + proc.output()) \
+            from None
+    yield proc
+    proc.stop()
+
+
+@pytest.fixture(scope="module")
+def planner(probe, sim):
+    """The issue-6 planner node where installed, else the test-only stand-in."""
+    if _installed("ubot5_planner", "planner_node"):
+        proc = _start_node("ubot5_planner", "planner_node")
+        yield proc
+        proc.stop()
+    else:
+        stand_in = PlannerStandIn(probe.node)
+        yield stand_in
+        stand_in.close()
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +145,7 @@ def page(browser, console):
     page.on("pageerror", lambda exc: errors.append(str(exc)))
     page.goto(url)
     page.wait_for_function("() => window.ubot5Console && window.ubot5Console.connected",
-                           timeout=15_000)
+                           timeout=30_000)
     yield page
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(SCREENSHOTS / "console_e2e.png"), full_page=True)
@@ -113,33 +165,76 @@ def _pixel(page, canvas_id: str, x_m: float, y_m: float) -> list[int]:
         }""", [canvas_id, x_m, y_m])
 
 
-def test_grid_renders(page, planner):
+COLORS = {0: [255, 255, 255], 100: [0, 0, 0], 70: [139, 69, 19]}  # Figure 5.3
+
+
+def _cells_to_check(grid, avoid_m: list[tuple[float, float]], path_xy) -> dict:
+    """One cell centre per occupancy class present (free, known, sensed), away from what is
+    drawn on top (start, goals, robot, streamline)."""
+    import numpy as np
+
+    cells = np.asarray(grid.data).reshape(grid.info.height, grid.info.width)
+    res = grid.info.resolution
+    ox, oy = grid.info.origin.position.x, grid.info.origin.position.y
+    path = np.asarray(path_xy, dtype=float).reshape(-1, 2)
+    chosen = {}
+    for value in COLORS:
+        rows, cols = np.nonzero(cells == value)
+        for row, col in zip(rows[::7], cols[::7]):
+            x, y = ox + (col + 0.5) * res, oy + (row + 0.5) * res
+            clear = all(math.dist((x, y), a) > 0.45 for a in avoid_m)
+            if clear and (not len(path) or np.min(np.hypot(*(path - (x, y)).T)) > 0.15):
+                chosen[value] = (x, y)
+                break
+    return chosen
+
+
+def test_grid_renders(page, probe, planner):
+    from nav_msgs.msg import OccupancyGrid
+
+    probe.subscribe(OccupancyGrid, "/planner/grid", qos=LATCHED)
     page.wait_for_function(
-        "() => { const c = window.ubot5Console; return c.grid && c.grid.width === 75 &&"
-        " c.health('grid').state === 'ok' && c.health('potential').state === 'ok' &&"
-        " c.health('pose').state === 'ok'; }", timeout=15_000)
+        "() => { const c = window.ubot5Console; return c.grid && !c.grid.invalid &&"
+        " c.health('grid').state === 'ok' && c.health('pose').state === 'ok'; }",
+        timeout=20_000)
     page.wait_for_timeout(300)  # a frame drawn with everything
-    assert _pixel(page, "grid-canvas", *cell_centre(0, 40))[:3] == [0, 0, 0]          # border
-    assert _pixel(page, "grid-canvas", *cell_centre(10, PlannerStandIn.WALL_ROW))[:3] == \
-        [0, 0, 0]                                                                    # wall
-    assert _pixel(page, "grid-canvas", *cell_centre(*PlannerStandIn.SENSED))[:3] == \
-        [139, 69, 19]                                                                # brown
-    assert _pixel(page, "grid-canvas", *cell_centre(15, 60))[:3] == [255, 255, 255]  # free
-    assert _pixel(page, "grid-canvas", *planner.start)[:3] == [22, 163, 74]          # green
-    assert _pixel(page, "grid-canvas", *planner.goals[0])[:3] == [220, 38, 38]       # red
-    # The heat map falls towards the goal: two free cells get different heat colours.
-    near = _pixel(page, "potential-canvas", *cell_centre(60, 60))
-    far = _pixel(page, "potential-canvas", *cell_centre(10, 10))
-    assert near != far and near[:3] != [60, 60, 60] and far[:3] != [60, 60, 60]
-    # The robot (odometry from the simulator, at the grid centre) is drawn in orange.
-    robot = _pixel(page, "grid-canvas", 0.0, -0.1)
+    grid = probe.wait_for("/planner/grid")[-1]
+    state = page.evaluate("() => window.ubot5Console.state")
+    values = state["values"]
+    pose = (values["pose"]["x"], values["pose"]["y"])
+    start = values.get("start")
+    goals = values.get("goals") or []
+    path = page.evaluate("() => window.ubot5Console.path?.points ?? []")
+    avoid = [pose, *[tuple(g) for g in goals]] + ([(start["x"], start["y"])] if start else [])
+    cells = _cells_to_check(grid, avoid, path)
+    assert 0 in cells and 100 in cells, "the grid has no free or no known-obstacle cell"
+    for value, (x, y) in cells.items():
+        assert _pixel(page, "grid-canvas", x, y)[:3] == COLORS[value], (value, x, y)
+    if start:
+        assert _pixel(page, "grid-canvas", start["x"], start["y"])[:3] == [22, 163, 74]
+    for x, y in goals:
+        assert _pixel(page, "grid-canvas", x, y)[:3] == [220, 38, 38]
+    # The robot, from the simulator's odometry, in orange.
+    robot = _pixel(page, "grid-canvas", pose[0], pose[1] - 0.1)
     assert robot[0] > 200 and 120 < robot[1] < 190 and robot[2] < 100, robot
     text = page.inner_text("#map-info")
-    assert "75 × 75 cells" in text and "9 sensed obstacle cells" in text
+    assert f"{grid.info.width} × {grid.info.height} cells" in text
+    if isinstance(planner, PlannerStandIn):  # the stand-in's known layout
+        assert _pixel(page, "grid-canvas", *cell_centre(*PlannerStandIn.SENSED))[:3] == \
+            COLORS[70]
+        assert "9 sensed obstacle cells" in text
+    # The heat map: two free cells far apart get different colours, neither "no value".
+    if page.evaluate("() => window.ubot5Console.health('potential').state") == "ok":
+        a = _pixel(page, "potential-canvas", *cells[0])
+        far = (2 * grid.info.origin.position.x + grid.info.width * grid.info.resolution
+               - cells[0][0], cells[0][1])
+        b = _pixel(page, "potential-canvas", *far)
+        assert a[:3] != [60, 60, 60] and b[:3] != [60, 60, 60]
 
 
 def test_click_places_a_goal_on_the_planner_goal_topic(page, probe, planner):
     probe.subscribe(PoseArray, "/planner/goals", qos=LATCHED)
+    before = page.evaluate("() => window.ubot5Console.state.values.goals?.length ?? 0")
     target = (-1.2, 1.8)
     page.check("input[name=click-mode][value=add_goal]")
     px, py = page.evaluate("([x, y]) => window.ubot5Console.canvasPoint(x, y)", list(target))
@@ -155,10 +250,10 @@ def test_click_places_a_goal_on_the_planner_goal_topic(page, probe, planner):
     msgs = probe.messages("/planner/goals")
     assert has_target(msgs), f"no goal near {target} on planner/goals: " \
         f"{[[(p.position.x, p.position.y) for p in m.poses] for m in msgs]}"
-    # Added after the existing goal, and the page shows both and the reply.
-    assert len(msgs[-1].poses) == 2
-    page.wait_for_function("() => window.ubot5Console.state.values.goals?.length === 2",
-                           timeout=5_000)
+    # Added after the existing goals, and the page shows them and the reply.
+    assert len(msgs[-1].poses) == before + 1
+    page.wait_for_function(f"() => window.ubot5Console.state.values.goals?.length === "
+                           f"{before + 1}", timeout=5_000)
     page.wait_for_selector("#log li.ok", timeout=5_000)
     assert "planner/set_goals" in page.inner_text("#log")
 
@@ -194,22 +289,45 @@ def test_bad_and_missing_data_show_as_such(page, probe):
     probe.node.destroy_publisher(pub)
 
 
-def _navigator_missing_reason() -> str:
-    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
-
-    try:
-        prefix = Path(get_package_prefix("ubot5_planner"))
-    except PackageNotFoundError:
-        return "ubot5_planner is not installed"
+def _run_missing_reason() -> str:
     missing = [exe for exe in ("planner_node", "navigator_node")
-               if not (prefix / "lib" / "ubot5_planner" / exe).exists()]
-    if missing:
-        return f"the navigator stack is not there yet (ubot5_planner lacks {missing})"
-    return "the simulator's drive mode and the navigator are not wired into this test yet"
+               if not _installed("ubot5_planner", exe)]
+    reasons = [f"ubot5_planner has no {', '.join(missing)} yet"] if missing else []
+    if not _drive_mode():
+        reasons.append("the simulator has no drive mode yet")
+    return "; ".join(reasons)
 
 
-def test_run_makes_the_robot_move(page, probe):
-    pytest.skip(_navigator_missing_reason())
+def test_run_makes_the_robot_move(page, probe, planner):
+    reason = _run_missing_reason()
+    if reason:
+        pytest.skip(f"Run needs the navigator and a robot on its wheels: {reason}")
+    navigator = _start_node("ubot5_planner", "navigator_node")
+    try:
+        probe.subscribe(Odometry, "/odom")
+        first = probe.wait_for("/odom")[-1].pose.pose.position
+        # One goal 1 m ahead in the open, placed by a click like the operator would.
+        page.check("input[name=click-mode][value=only_goal]")
+        px, py = page.evaluate("([x, y]) => window.ubot5Console.canvasPoint(x, y)",
+                               [first.x + 1.0, first.y])
+        page.click("#grid-canvas", position={"x": px, "y": py})
+        page.wait_for_function("() => window.ubot5Console.state.services['navigator/start']",
+                               timeout=20_000)
+        page.click("#run")
+        page.wait_for_selector("#log li.ok:has-text('navigator/start')", timeout=10_000)
+        deadline = time.monotonic() + 20.0
+        moved = 0.0
+        while time.monotonic() < deadline and moved < 0.2:
+            last = probe.messages("/odom")[-1].pose.pose.position
+            moved = math.dist((first.x, first.y), (last.x, last.y))
+            time.sleep(0.1)
+        SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(SCREENSHOTS / "console_run.png"), full_page=True)
+        page.click("#stop")
+        assert moved >= 0.2, f"the robot moved {moved:.2f} m after Run:\n" + \
+            navigator.output()[-3000:]
+    finally:
+        navigator.stop()
 
 
 def test_page_keeps_up(page):

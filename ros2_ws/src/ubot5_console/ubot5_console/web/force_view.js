@@ -47,7 +47,7 @@ export class ForceView {
     ctx.fillText('side view (x forward →, z up ↑)', half + 6, 13);
     ctx.fillText(`arrow scale: ${fmax.toFixed(0)} N = ${(fmax * pxPerN).toFixed(0)} px`, 6, h - 5);
     // Top view: robot body and shoulders.
-    const cx = half / 2; const cy = h * 0.62;
+    const cx = half * 0.6; const cy = h * 0.62;
     ctx.strokeStyle = '#9ca3af'; ctx.lineWidth = 1;
     ctx.strokeRect(cx - 0.2 * pxPerM, cy - 0.08 * pxPerM, 0.4 * pxPerM, 0.16 * pxPerM);
     // Side view: body column and wheel.
