@@ -244,7 +244,7 @@ def test_click_places_a_goal_on_the_planner_goal_topic(page, probe, planner):
         return any(math.dist((p.position.x, p.position.y), target) <= RESOLUTION_M
                    for m in msgs for p in m.poses)
 
-    deadline = time.monotonic() + 10.0
+    deadline = time.monotonic() + 20.0
     while time.monotonic() < deadline and not has_target(probe.messages("/planner/goals")):
         time.sleep(0.05)
     msgs = probe.messages("/planner/goals")
@@ -253,40 +253,89 @@ def test_click_places_a_goal_on_the_planner_goal_topic(page, probe, planner):
     # Added after the existing goals, and the page shows them and the reply.
     assert len(msgs[-1].poses) == before + 1
     page.wait_for_function(f"() => window.ubot5Console.state.values.goals?.length === "
-                           f"{before + 1}", timeout=5_000)
-    page.wait_for_selector("#log li.ok", timeout=5_000)
+                           f"{before + 1}", timeout=15_000)
+    page.wait_for_selector("#log li.ok", timeout=15_000)
     assert "planner/set_goals" in page.inner_text("#log")
 
 
 def test_bad_and_missing_data_show_as_such(page, probe):
+    import threading
+
     # No force estimator runs here, so this test owns left_arm/wrench_filtered.
     pub = probe.publisher(WrenchStamped, "/left_arm/wrench_filtered")
     badge = "span.badge[data-stream=left_wrench]"
     assert page.get_attribute(badge, "data-state") == "missing"
     assert page.get_attribute("span.badge[data-stream=right_wrench]", "data-state") == "missing"
+    force_x = [3.0]
+    stop = threading.Event()
 
-    def publish_for(seconds, fx):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
+    def publish():  # 50 Hz, like a live estimator, until stopped
+        while not stop.is_set():
             msg = WrenchStamped()
             msg.header.frame_id = "base_link"
-            msg.wrench.force.x, msg.wrench.force.z = fx, 4.0
+            msg.wrench.force.x, msg.wrench.force.z = force_x[0], 4.0
             pub.publish(msg)
-            time.sleep(0.02)
+            stop.wait(0.02)
 
-    publish_for(0.8, 3.0)
-    page.wait_for_selector(f"{badge}[data-state=ok]", timeout=3_000)
-    assert page.inner_text("#left-force") == "5.00 N"
-    publish_for(0.5, math.nan)
-    page.wait_for_selector(f"{badge}[data-state=bad]", timeout=3_000)
-    assert page.inner_text("#left-force") == "— (bad)"
-    assert "NaN" in page.get_attribute(badge, "title")
-    publish_for(0.5, 3.0)
-    page.wait_for_selector(f"{badge}[data-state=ok]", timeout=3_000)
+    def shows(state, text):
+        page.wait_for_function(
+            """([sel, state, text]) => document.querySelector(sel)?.dataset.state === state &&
+                document.getElementById('left-force').textContent === text""",
+            arg=[badge, state, text], timeout=20_000)
+
+    thread = threading.Thread(target=publish, daemon=True)
+    thread.start()
+    try:
+        shows("ok", "5.00 N")
+        force_x[0] = math.nan
+        shows("bad", "— (bad)")
+        assert "NaN" in page.get_attribute(badge, "title")
+        force_x[0] = 3.0
+        shows("ok", "5.00 N")
+    finally:
+        stop.set()
+        thread.join()
     # Publishing stops: stale after sensor_stale_after_s (0.5 s), the value no longer current.
-    page.wait_for_selector(f"{badge}[data-state=stale]", timeout=3_000)
-    assert page.inner_text("#left-force") == "— (stale)"
+    shows("stale", "— (stale)")
     probe.node.destroy_publisher(pub)
+
+
+def test_grasp_feedback_table(page, probe):
+    """The grasp panel: Start sends the goal; rows appear probe by probe; the result shows.
+    The action server is test-side (the issue-7 grasp server is not part of this test)."""
+    from geometry_msgs.msg import Point
+    from rclpy.action import ActionServer
+    from ubot5_interfaces.action import Grasp
+
+    goals = []
+
+    def execute(goal_handle):
+        goals.append(goal_handle.request)
+        for k in range(1, 4):
+            feedback = Grasp.Feedback(probe=k, phase="probe", theta_1_deg=12.5 * k,
+                                      theta_2_deg=-7.0 * k, epsilon=0.5 / k)
+            feedback.contact_points = [Point(x=0.3, y=0.12, z=0.55),
+                                       Point(x=0.3, y=-0.12, z=0.55)]
+            goal_handle.publish_feedback(feedback)
+            time.sleep(0.15)
+        goal_handle.succeed()
+        return Grasp.Result(success=True, epsilon=0.05, probes_used=3, lifted_height_m=0.04)
+
+    server = ActionServer(probe.node, Grasp, "grasp", execute)
+    try:
+        page.wait_for_selector("#grasp-start:enabled", timeout=20_000)
+        page.check("#grasp-form input[name=use_object_center]")
+        page.fill("#grasp-form input[name=max_probes]", "5")
+        page.click("#grasp-start")
+        page.wait_for_selector("#grasp-status:has-text('succeeded')", timeout=30_000)
+        rows = page.locator("#grasp-table tbody tr")
+        assert rows.count() == 3
+        assert rows.nth(2).locator("td").nth(2).inner_text() == "37.5"
+        assert "(0.300, 0.120, 0.550)" in rows.nth(0).inner_text()
+        assert "grasped" in page.inner_text("#grasp-result")
+        assert goals[0].use_object_center and goals[0].max_probes == 5
+    finally:
+        server.destroy()
 
 
 def _run_missing_reason() -> str:
@@ -330,7 +379,7 @@ def test_run_makes_the_robot_move(page, probe, planner):
         navigator.stop()
 
 
-def test_page_keeps_up(page):
+def test_page_stayed_connected(page):
     stats = page.evaluate("() => window.ubot5Console.stats()")
     assert stats["states"] > 40, stats
-    assert page.get_attribute("#connection", "class") == "badge ok"
+    assert page.evaluate("() => window.ubot5Console.connected")

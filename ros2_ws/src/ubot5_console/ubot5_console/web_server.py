@@ -131,7 +131,7 @@ class ConsoleServer:
              (r"/(.*)", _NoCacheStatic, {"path": str(self.web_root),
                                          "default_filename": "index.html"})],
             websocket_max_message_size=MAX_COMMAND_BYTES,
-            websocket_ping_interval=5.0, websocket_ping_timeout=5.0)
+            websocket_ping_interval=10.0, websocket_ping_timeout=10.0)
         self._http = tornado.httpserver.HTTPServer(app)
         self._http.add_sockets(sockets)
         self._loop = tornado.ioloop.IOLoop.current()
