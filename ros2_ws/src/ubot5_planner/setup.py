@@ -17,11 +17,13 @@ setup(
     zip_safe=True,
     maintainer="uBot-5 ROS maintainers",
     maintainer_email="maintainers@ubot5-ros.dev",
-    description="Harmonic-function maze planner and navigator (not implemented yet).",
+    description="Harmonic-function maze planner and the touch navigator (thesis chapter 5).",
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
+            "navigator_node = ubot5_planner.navigator_node:main",
+            "planner_node = ubot5_planner.planner_node:main",
         ],
     },
 )

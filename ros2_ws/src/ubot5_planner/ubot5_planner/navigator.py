@@ -1,0 +1,295 @@
+"""The maze navigator (thesis 5.2), ROS-free: follows the planner's streamline by touch.
+
+Drives at a constant speed along the steepest-descent direction of the harmonic function,
+with a turn rate proportional to the heading error; turns in place (zero speed, constant
+turn rate) when the error exceeds `turn_in_place_rad` until it is below `resume_drive_rad`;
+ramps the speed references linearly. On a bump (a contact event from a compliant
+end-effector) it stops, backs up `backup_distance_m` by odometry along the gradient towards
+the high potential (facing downhill, reversing), then inserts every contact sensed since
+the bump into the planner, re-plans and goes on. Stops at a goal, or when no path is left.
+
+`update()` takes the odometry pose in the grid frame and returns the body twist for
+/cmd_vel. Contacts come in through `on_contact()` (base-frame point and normal, as in
+ubot5_interfaces/ContactEvent), stamped with the pose at which they were sensed.
+
+Where the directions come from is a guide: `PlannerGuide` owns a HarmonicPlanner (the
+in-process experiment: insert, solve, descend), `streamline_guide.PathGuide` follows the
+planner node's published streamline (the navigator node: the planner node inserts the
+contacts itself and publishes a new path, which `replan` waits for).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ubot5_planner.bump_obstacles import BumpError
+from ubot5_planner.planner import HarmonicPlanner
+from ubot5_planner.potential_field import NoPathError
+
+STATES = ("idle", "driving", "turning", "bumped", "backing_up", "replanning", "arrived",
+          "no_path", "stopped", "error")
+
+
+class NavigatorError(ValueError):
+    """Bad navigator settings or input."""
+
+
+@dataclass(frozen=True)
+class NavigatorConfig:
+    """Speeds [m/s], rates [rad/s], angles [rad], distances [m], times [s]."""
+
+    cruise_speed_m_s: float = 0.25
+    turn_gain_per_s: float = 1.5
+    max_turn_rate_rad_s: float = 0.8
+    turn_in_place_rad: float = 0.7
+    resume_drive_rad: float = 0.25
+    turn_in_place_rate_rad_s: float = 0.6
+    linear_accel_m_s2: float = 0.4
+    linear_decel_m_s2: float = 1.0
+    angular_accel_rad_s2: float = 3.0
+    backup_distance_m: float = 0.15
+    backup_speed_m_s: float = 0.1
+    stop_settle_s: float = 0.4
+    stopped_speed_m_s: float = 0.02
+    max_contacts_per_bump: int = 4
+
+    def __post_init__(self):
+        for name, value in self.__dict__.items():
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise NavigatorError(f"{name} must be a finite number >= 0, got {value!r}")
+        if self.cruise_speed_m_s <= 0 or self.backup_speed_m_s <= 0:
+            raise NavigatorError("cruise and backup speeds must be > 0")
+        if self.resume_drive_rad >= self.turn_in_place_rad:
+            raise NavigatorError("resume_drive_rad must be below turn_in_place_rad")
+
+
+@dataclass
+class Contact:
+    point_base_m: np.ndarray
+    normal_base: np.ndarray
+    pose: tuple[float, float, float]
+    arm: str = ""
+
+
+@dataclass
+class NavigatorOutput:
+    linear_m_s: float
+    angular_rad_s: float
+    state: str
+    message: str = ""
+    replanned: bool = False
+
+
+@dataclass
+class _Ramp:
+    value: float = 0.0
+
+    def toward(self, target: float, up: float, down: float, dt: float) -> float:
+        step = (up if abs(target) > abs(self.value) and target * self.value >= 0 else down) * dt
+        self.value += float(np.clip(target - self.value, -step, step))
+        return self.value
+
+
+@dataclass
+class NavigatorStats:
+    bumps: int = 0
+    distance_m: float = 0.0
+    elapsed_s: float = 0.0
+    replans: int = 0
+    inserted_contacts: int = 0
+
+
+class PlannerGuide:
+    """Directions from an in-process HarmonicPlanner."""
+
+    def __init__(self, planner: HarmonicPlanner, goal_tolerance_m: float = 0.15):
+        self.planner = planner
+        self.goal_tolerance_m = goal_tolerance_m
+        self.path_m = np.zeros((0, 2))
+        self.solve_times_s: list[float] = []
+        self.last_message = ""
+
+    def heading(self, x_m: float, y_m: float) -> float:
+        """Descent heading [rad] at a position; raises NoPathError."""
+        return self.planner.field().descent_direction(x_m, y_m).heading_rad
+
+    def insert(self, contacts: list[Contact]) -> int:
+        inserted = 0
+        for contact in contacts:
+            try:
+                self.planner.insert_contact(contact.point_base_m, contact.normal_base,
+                                            contact.pose)
+                inserted += 1
+            except BumpError as exc:
+                self.last_message = f"contact not inserted: {exc}"
+        return inserted
+
+    def replan(self, now_s: float, pose) -> bool | None:
+        """True: a path from here; False: no path; None: not ready yet."""
+        field = self.planner.field()
+        self.solve_times_s.append(self.planner.last_solve_s)
+        plan = self.planner.plan(pose[0], pose[1])
+        self.path_m = plan.path_m
+        self.last_message = plan.message
+        return not plan.no_path and field.reachable_from(pose[0], pose[1])
+
+    def at_goal(self, x_m: float, y_m: float) -> bool:
+        if self.planner.field().at_goal(x_m, y_m):
+            return True
+        tol = self.goal_tolerance_m
+        return any(math.hypot(x_m - gx, y_m - gy) <= tol for gx, gy in self.planner.grid.goals_m)
+
+
+class Navigator:
+    def __init__(self, guide, config: NavigatorConfig | None = None):
+        """`guide`: PlannerGuide, PathGuide or anything with heading / insert / replan /
+        at_goal (see PlannerGuide)."""
+        self.guide = guide
+        self.config = config or NavigatorConfig()
+        self.state = "idle"
+        self.message = ""
+        self.stats = NavigatorStats()
+        self._linear = _Ramp()
+        self._angular = _Ramp()
+        self._contacts: list[Contact] = []
+        self._last_pose: tuple[float, float, float] | None = None
+        self._last_time: float | None = None
+        self._start_time: float | None = None
+        self._state_since = 0.0
+        self._backup_from: tuple[float, float] | None = None
+
+    # -- commands ----------------------------------------------------------------------------
+    def start(self, now_s: float, pose) -> None:
+        """Begin (or resume) crossing from the pose (x, y, yaw) in the grid frame."""
+        self._check_pose(pose)
+        self._start_time = now_s if self._start_time is None else self._start_time
+        self._last_time = now_s
+        self._last_pose = tuple(float(v) for v in pose)
+        self._replan(now_s, pose)
+
+    def stop(self, now_s: float) -> None:
+        self._set("stopped", now_s, "stopped on request")
+
+    def on_contact(self, point_base_m, normal_base, pose, arm: str = "") -> bool:
+        """A contact sensed at `pose` (odometry when it was sensed); True if taken."""
+        if self.state not in ("driving", "turning", "bumped", "backing_up"):
+            return False
+        self._check_pose(pose)
+        if len(self._contacts) >= self.config.max_contacts_per_bump:
+            return False
+        self._contacts.append(Contact(np.asarray(point_base_m, float),
+                                      np.asarray(normal_base, float),
+                                      tuple(float(v) for v in pose), arm))
+        if self.state in ("driving", "turning"):
+            self.stats.bumps += 1
+            self.state = "bumped"
+            self.message = f"bump at the {arm or 'an'} end-effector"
+            self._state_since = math.nan  # set at the next update
+        return True
+
+    # -- control cycle -----------------------------------------------------------------------
+    def update(self, now_s: float, pose) -> NavigatorOutput:
+        """One control cycle: odometry pose (x, y, yaw) [m, m, rad] in the grid frame."""
+        self._check_pose(pose)
+        x, y, yaw = (float(v) for v in pose)
+        dt = 0.0 if self._last_time is None else max(0.0, now_s - self._last_time)
+        if self._last_pose is not None and self.state not in ("idle",):
+            self.stats.distance_m += math.hypot(x - self._last_pose[0], y - self._last_pose[1])
+        self._last_pose, self._last_time = (x, y, yaw), now_s
+        if self._start_time is not None and self.state not in ("arrived", "no_path", "stopped",
+                                                                "error", "idle"):
+            self.stats.elapsed_s = now_s - self._start_time
+        if math.isnan(self._state_since):
+            self._state_since = now_s
+        replanned = False
+        target_v, target_w = 0.0, 0.0
+        if self.state in ("driving", "turning"):
+            if self.guide.at_goal(x, y):
+                self._set("arrived", now_s, "at the goal")
+            else:
+                target_v, target_w = self._follow(now_s, x, y, yaw)
+        elif self.state == "bumped":
+            moving = abs(self._linear.value) > self.config.stopped_speed_m_s
+            if not moving and now_s - self._state_since >= self.config.stop_settle_s:
+                self._backup_from = (x, y)
+                self._set("backing_up", now_s, "backing up")
+        elif self.state == "backing_up":
+            travelled = math.hypot(x - self._backup_from[0], y - self._backup_from[1])
+            if travelled >= self.config.backup_distance_m:
+                self.stats.inserted_contacts += self.guide.insert(self._contacts)
+                self._contacts.clear()
+                self._replan(now_s, (x, y, yaw))
+                replanned = True
+            else:
+                target_v = -self.config.backup_speed_m_s
+                target_w = self._backup_turn(x, y, yaw)
+        elif self.state == "replanning":
+            replanned = self._replan(now_s, (x, y, yaw))
+        c = self.config
+        v = self._linear.toward(target_v, c.linear_accel_m_s2, c.linear_decel_m_s2, dt)
+        w = self._angular.toward(target_w, c.angular_accel_rad_s2, c.angular_accel_rad_s2, dt)
+        if self.state in ("arrived", "no_path", "stopped", "error", "idle"):
+            v = self._linear.toward(0.0, c.linear_decel_m_s2, c.linear_decel_m_s2, dt)
+            w = self._angular.toward(0.0, c.angular_accel_rad_s2, c.angular_accel_rad_s2, dt)
+        return NavigatorOutput(v, w, self.state, self.message, replanned)
+
+    # -- internals ---------------------------------------------------------------------------
+    def _follow(self, now_s: float, x: float, y: float, yaw: float) -> tuple[float, float]:
+        try:
+            heading = self.guide.heading(x, y)
+        except NoPathError as exc:
+            self._set("no_path", now_s, str(exc))
+            return 0.0, 0.0
+        error = math.remainder(heading - yaw, 2 * math.pi)
+        c = self.config
+        if self.state == "driving" and abs(error) > c.turn_in_place_rad:
+            self._set("turning", now_s, "turning in place")
+        elif self.state == "turning" and abs(error) < c.resume_drive_rad:
+            self._set("driving", now_s, "following the streamline")
+        if self.state == "turning":
+            return 0.0, math.copysign(c.turn_in_place_rate_rad_s, error)
+        w = float(np.clip(c.turn_gain_per_s * error, -c.max_turn_rate_rad_s,
+                          c.max_turn_rate_rad_s))
+        return c.cruise_speed_m_s, w
+
+    def _backup_turn(self, x: float, y: float, yaw: float) -> float:
+        """While reversing, keep facing downhill so the motion goes up the gradient."""
+        try:
+            heading = self.guide.heading(x, y)
+        except NoPathError:
+            return 0.0
+        error = math.remainder(heading - yaw, 2 * math.pi)
+        if abs(error) > math.pi / 2:
+            return 0.0  # facing uphill already: reverse straight
+        c = self.config
+        return float(np.clip(c.turn_gain_per_s * error, -c.max_turn_rate_rad_s,
+                             c.max_turn_rate_rad_s))
+
+    def _replan(self, now_s: float, pose) -> bool:
+        """Ask the guide for a path; True once it answered (path or no path)."""
+        if self.state != "replanning":
+            self._set("replanning", now_s, "re-planning")
+        ready = self.guide.replan(now_s, pose)
+        if ready is None:
+            return False
+        self.stats.replans += 1
+        if ready:
+            self._set("driving", now_s, "following the streamline")
+        else:
+            self._set("no_path", now_s, getattr(self.guide, "last_message", "")
+                      or "no path to a goal")
+        return True
+
+    def _set(self, state: str, now_s: float, message: str) -> None:
+        self.state = state
+        self.message = message
+        self._state_since = now_s
+
+    @staticmethod
+    def _check_pose(pose) -> None:
+        values = [float(v) for v in pose]
+        if len(values) != 3 or not all(math.isfinite(v) for v in values):
+            raise NavigatorError("pose must be 3 finite values (x [m], y [m], yaw [rad])")
