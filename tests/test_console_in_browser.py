@@ -3,9 +3,8 @@ scripts/console.sh, and the page in headless Chromium (Debian's /usr/bin/chromiu
 Playwright). The grid renders, a click places a goal that appears on planner/goals, bad and
 missing data show as such, Run makes the robot move, and a screenshot is saved.
 
-The planner's topics come from the issue-6 planner node where it is installed, else from a
-test-only stand-in (tests/planner_stand_in.py). Run needs the navigator and the simulator's
-drive mode: that test skips, saying which is missing, until both exist.
+The planner and navigator are the issue-6 nodes; the simulator runs in its drive mode (free
+on its wheels). A test-side action server stands in for the grasp server (issue 7).
 """
 
 from __future__ import annotations
@@ -20,7 +19,6 @@ import pytest
 from conftest import ROOT, NodeProcess
 from geometry_msgs.msg import PoseArray, WrenchStamped
 from nav_msgs.msg import Odometry
-from planner_stand_in import RESOLUTION_M, PlannerStandIn, cell_centre
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -61,21 +59,6 @@ def browser():
         chromium.close()
 
 
-def _installed(package: str, executable: str) -> bool:
-    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
-
-    try:
-        return (Path(get_package_prefix(package)) / "lib" / package / executable).exists()
-    except PackageNotFoundError:
-        return False
-
-
-def _drive_mode() -> bool:
-    from ubot5_sim import pybullet_world
-
-    return "drive" in getattr(pybullet_world, "MODES", ())
-
-
 def _start_node(package: str, executable: str, *ros_args: str) -> NodeProcess:
     from ament_index_python.packages import get_package_share_directory
 
@@ -89,12 +72,10 @@ def _start_node(package: str, executable: str, *ros_args: str) -> NodeProcess:
 
 @pytest.fixture(scope="module")
 def sim(probe):
-    """The simulator (scripts/sim.sh, seed 0), free on its wheels where the drive mode exists
-    (for Run), else in its stand."""
+    """The simulator (scripts/sim.sh, seed 0), free on its wheels (drive mode), for Run."""
     from sensor_msgs.msg import JointState
 
-    mode = "drive" if _drive_mode() else "stand"
-    proc = NodeProcess(ROOT / "scripts" / "sim.sh", "-p", "seed:=0", "-p", f"mode:={mode}",
+    proc = NodeProcess(ROOT / "scripts" / "sim.sh", "-p", "seed:=0", "-p", "mode:=drive",
                        log_name="sim")
     probe.subscribe(JointState, "/joint_states")
     try:
@@ -109,15 +90,10 @@ def sim(probe):
 
 @pytest.fixture(scope="module")
 def planner(probe, sim):
-    """The issue-6 planner node where installed, else the test-only stand-in."""
-    if _installed("ubot5_planner", "planner_node"):
-        proc = _start_node("ubot5_planner", "planner_node")
-        yield proc
-        proc.stop()
-    else:
-        stand_in = PlannerStandIn(probe.node)
-        yield stand_in
-        stand_in.close()
+    """The issue-6 planner node with its configuration (75 x 75 cells over 5 m x 5 m)."""
+    proc = _start_node("ubot5_planner", "planner_node")
+    yield proc
+    proc.stop()
 
 
 @pytest.fixture(scope="module")
@@ -191,14 +167,31 @@ def _cells_to_check(grid, avoid_m: list[tuple[float, float]], path_xy) -> dict:
 
 def test_grid_renders(page, probe, planner):
     from nav_msgs.msg import OccupancyGrid
+    from ubot5_interfaces.msg import ContactEvent
 
     probe.subscribe(OccupancyGrid, "/planner/grid", qos=LATCHED)
+    probe.subscribe(Odometry, "/odom")
     page.wait_for_function(
         "() => { const c = window.ubot5Console; return c.grid && !c.grid.invalid &&"
         " c.health('grid').state === 'ok' && c.health('pose').state === 'ok'; }",
         timeout=20_000)
+    # A bump to the robot's left: the planner inserts a newly sensed obstacle (brown).
+    contact = ContactEvent(arm="left", source="force", force_magnitude_n=5.0)
+    contact.header.frame_id = "base_link"
+    contact.header.stamp = probe.wait_for("/odom")[-1].header.stamp
+    contact.contact_point.x, contact.contact_point.y, contact.contact_point.z = 0.0, 0.9, 0.3
+    contact.contact_normal.y = -1.0
+    contact.force_n.y = -5.0
+    probe.publisher(ContactEvent, "/contact_events",
+                    QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)).publish(contact)
+    page.wait_for_function("() => window.ubot5Console.grid.counts.sensed_obstacle > 0",
+                           timeout=15_000)
     page.wait_for_timeout(300)  # a frame drawn with everything
     grid = probe.wait_for("/planner/grid")[-1]
+    deadline = time.monotonic() + 5.0
+    while not any(v == 70 for v in grid.data) and time.monotonic() < deadline:
+        time.sleep(0.05)
+        grid = probe.messages("/planner/grid")[-1]
     state = page.evaluate("() => window.ubot5Console.state")
     values = state["values"]
     pose = (values["pose"]["x"], values["pose"]["y"])
@@ -207,7 +200,7 @@ def test_grid_renders(page, probe, planner):
     path = page.evaluate("() => window.ubot5Console.path?.points ?? []")
     avoid = [pose, *[tuple(g) for g in goals]] + ([(start["x"], start["y"])] if start else [])
     cells = _cells_to_check(grid, avoid, path)
-    assert 0 in cells and 100 in cells, "the grid has no free or no known-obstacle cell"
+    assert set(cells) == {0, 100, 70}, f"cell classes found away from overlays: {cells}"
     for value, (x, y) in cells.items():
         assert _pixel(page, "grid-canvas", x, y)[:3] == COLORS[value], (value, x, y)
     if start:
@@ -218,11 +211,9 @@ def test_grid_renders(page, probe, planner):
     robot = _pixel(page, "grid-canvas", pose[0], pose[1] - 0.1)
     assert robot[0] > 200 and 120 < robot[1] < 190 and robot[2] < 100, robot
     text = page.inner_text("#map-info")
+    sensed = sum(1 for v in grid.data if v == 70)
     assert f"{grid.info.width} × {grid.info.height} cells" in text
-    if isinstance(planner, PlannerStandIn):  # the stand-in's known layout
-        assert _pixel(page, "grid-canvas", *cell_centre(*PlannerStandIn.SENSED))[:3] == \
-            COLORS[70]
-        assert "9 sensed obstacle cells" in text
+    assert f"{sensed} sensed obstacle cells" in text
     # The heat map: two free cells far apart get different colours, neither "no value".
     if page.evaluate("() => window.ubot5Console.health('potential').state") == "ok":
         a = _pixel(page, "potential-canvas", *cells[0])
@@ -241,7 +232,7 @@ def test_click_places_a_goal_on_the_planner_goal_topic(page, probe, planner):
     page.click("#grid-canvas", position={"x": px, "y": py})
 
     def has_target(msgs):
-        return any(math.dist((p.position.x, p.position.y), target) <= RESOLUTION_M
+        return any(math.dist((p.position.x, p.position.y), target) <= 0.07  # a cell
                    for m in msgs for p in m.poses)
 
     deadline = time.monotonic() + 20.0
@@ -338,20 +329,9 @@ def test_grasp_feedback_table(page, probe):
         server.destroy()
 
 
-def _run_missing_reason() -> str:
-    missing = [exe for exe in ("planner_node", "navigator_node")
-               if not _installed("ubot5_planner", exe)]
-    reasons = [f"ubot5_planner has no {', '.join(missing)} yet"] if missing else []
-    if not _drive_mode():
-        reasons.append("the simulator has no drive mode yet")
-    return "; ".join(reasons)
-
-
 def test_run_makes_the_robot_move(page, probe, planner):
-    reason = _run_missing_reason()
-    if reason:
-        pytest.skip(f"Run needs the navigator and a robot on its wheels: {reason}")
-    navigator = _start_node("ubot5_planner", "navigator_node")
+    # No compliance controller here: the arms hold the bumper posture.
+    navigator = _start_node("ubot5_planner", "navigator_node", "-p", "use_compliance:=false")
     try:
         probe.subscribe(Odometry, "/odom")
         first = probe.wait_for("/odom")[-1].pose.pose.position
@@ -360,10 +340,12 @@ def test_run_makes_the_robot_move(page, probe, planner):
         px, py = page.evaluate("([x, y]) => window.ubot5Console.canvasPoint(x, y)",
                                [first.x + 1.0, first.y])
         page.click("#grid-canvas", position={"x": px, "y": py})
-        page.wait_for_function("() => window.ubot5Console.state.services['navigator/start']",
-                               timeout=20_000)
+        page.wait_for_function("() => window.ubot5Console.state.services['navigator/start']"
+                               " && window.ubot5Console.health('navigator').state === 'ok'",
+                               timeout=30_000)
         page.click("#run")
-        page.wait_for_selector("#log li.ok:has-text('navigator/start')", timeout=10_000)
+        reply = page.wait_for_selector("#log li:has-text('navigator/start:')", timeout=15_000)
+        assert reply.get_attribute("class") == "ok", reply.inner_text()
         deadline = time.monotonic() + 20.0
         moved = 0.0
         while time.monotonic() < deadline and moved < 0.2:

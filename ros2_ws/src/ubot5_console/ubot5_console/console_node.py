@@ -73,6 +73,9 @@ ARMS = ("left", "right")
 SAMPLED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The planner publishes its streamline (large, at 2 Hz and after each re-plan) reliable and
+# volatile: a transient-local reader would not match it.
+PATH_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 LAYERS = ("grid", "potential", "path")
 WEB_ROOT = Path(__file__).resolve().parent / "web"
 _WARN_PERIOD_S = 5.0
@@ -218,7 +221,7 @@ class ConsoleNode(Node):
             ("grid", OccupancyGrid, "planner/grid", LATCHED_QOS, self._convert_grid, None),
             ("potential", Image, "planner/potential", LATCHED_QOS,
              lambda m: views.potential_view(m, self._geometry), None),
-            ("path", PathMsg, "planner/path", LATCHED_QOS, self._convert_path, None),
+            ("path", PathMsg, "planner/path", PATH_QOS, self._convert_path, None),
             ("start", PointStamped, "planner/start", LATCHED_QOS,
              lambda m: views.start_view(m, frame()), None),
             ("goals", PoseArray, "planner/goals", LATCHED_QOS, self._convert_goals, None),

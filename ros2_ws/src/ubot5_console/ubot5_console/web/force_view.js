@@ -59,11 +59,9 @@ export class ForceView {
       const color = a && a.state === 'ok' ? COLORS[name] : '#9ca3af';
       const hx = cx - side * ARM_Y_M * pxPerM; const hy = cy - HAND_X_M * pxPerM;
       ctx.beginPath(); ctx.arc(hx, hy, 5, 0, 2 * Math.PI); ctx.fillStyle = color; ctx.fill();
-      const label = (text) => {  // left arm's label to the left of its hand, right's to the right
+      const label = (text) => {  // one line per arm in the top view's upper left corner
         ctx.fillStyle = color;
-        ctx.textAlign = side > 0 ? 'right' : 'left';
-        ctx.fillText(text, hx - side * 9, hy + 4);
-        ctx.textAlign = 'start';
+        ctx.fillText(text, 6, side > 0 ? 30 : 44);
       };
       if (!a || !a.force_n) { label(`${name}: ${a ? a.state : 'no data'}`); continue; }
       const [fx, fy, fz] = a.force_n;
