@@ -1,20 +1,23 @@
 #!/usr/bin/env bash
 # The operator console: a web page to watch and steer the robot (ubot5_console console_node).
-#   scripts/console.sh [--stack] [ROS arguments...]
+#   scripts/console.sh [--stack [--sim-mode MODE]] [ROS arguments...]
 # Prints the page's URL (default http://localhost:8090/). ROS arguments go to the node, e.g.
 #   scripts/console.sh -p port:=8091        scripts/console.sh -p host:=0.0.0.0
 # --stack also starts the simulated robot and the nodes whose data the page shows (simulator,
-# motor interface, force estimator, and the planner and navigator where installed), with logs
-# in results/console_logs/; Ctrl-C stops everything.
+# motor interface, force estimator, and the compliance controller, planner and navigator where
+# installed), with logs in results/console_logs/; Ctrl-C stops everything. --sim-mode: the
+# simulator's mode (default drive: on its wheels, so Run moves it; stand: held in its stand).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 stack=0
+sim_mode=drive
 ros_args=()
-for arg in "$@"; do
-  case "$arg" in
-    --stack) stack=1 ;;
-    -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
-    *) ros_args+=("$arg") ;;
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --stack) stack=1; shift ;;
+    --sim-mode) sim_mode="$2"; shift 2 ;;
+    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+    *) ros_args+=("$1"); shift ;;
   esac
 done
 set +u
@@ -35,8 +38,8 @@ trap cleanup EXIT INT TERM
 if [ "$stack" = 1 ]; then
   logs="${UBOT5_LOG_DIR:-$root/results/console_logs}"
   mkdir -p "$logs"
-  echo "[console] starting the simulator (log: $logs/sim.log)"
-  "$root/scripts/sim.sh" > "$logs/sim.log" 2>&1 &
+  echo "[console] starting the simulator in $sim_mode mode (log: $logs/sim.log)"
+  "$root/scripts/sim.sh" -p "mode:=$sim_mode" > "$logs/sim.log" 2>&1 &
   pids+=($!)
   start_node() {  # package executable: started when installed, with its config file if any
     local exe
@@ -50,6 +53,7 @@ if [ "$stack" = 1 ]; then
   }
   start_node ubot5_driver motor_interface_node
   start_node ubot5_force force_estimator_node
+  start_node ubot5_driver compliance_controller_node
   start_node ubot5_planner planner_node
   start_node ubot5_planner navigator_node
 fi

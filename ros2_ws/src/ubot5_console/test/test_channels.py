@@ -36,3 +36,26 @@ def test_unchanged_layers_are_not_resent():
     board.set("state", "s2")
     assert cursor.take_due(board) == [("state", "s2")]
     assert board.version("grid") == 1 and board.version("state") == 2
+
+
+def test_acknowledging_client_gets_at_most_two_states_ahead():
+    board = ChannelBoard()
+    cursor = ClientCursor(max_unacked=2)
+    cursor.acknowledged()  # the page acknowledges: flow control on
+    sent = []
+    for k in range(1, 6):
+        board.set("state", f"s{k}")
+        sent += cursor.take_due(board)
+    assert sent == [("state", "s1"), ("state", "s2")] and cursor.busy
+    cursor.acknowledged()
+    assert cursor.take_due(board) == [("state", "s5")]  # the newest, not s3
+    board.set("grid", "g1")
+    assert cursor.take_due(board) == []  # busy again: two states unacknowledged
+
+
+def test_client_without_acknowledgements_is_not_held_back():
+    board = ChannelBoard()
+    cursor = ClientCursor(max_unacked=2)
+    for k in range(5):
+        board.set("state", f"s{k}")
+        assert cursor.take_due(board) == [("state", f"s{k}")]

@@ -102,3 +102,32 @@ def test_port_in_use_and_missing_page(server, tmp_path):
     with pytest.raises(WebServerError, match="no index.html"):
         ConsoleServer("127.0.0.1", 0, empty, ChannelBoard(), RollingHistory(1.0),
                       lambda: "{}", lambda *a: None, lambda _t: None).start()
+
+
+def test_acknowledgements_bound_what_is_in_transit(server):
+    srv, board, history, received, _ = server
+
+    async def session():
+        conn = await tornado.websocket.websocket_connect(f"ws://127.0.0.1:{srv.port}/ws")
+        for _ in range(4):
+            await _read(conn)  # hello, grid, state seq 1, samples
+        await conn.write_message(json.dumps({"ack": 1}))  # flow control on, nothing unacked
+        await asyncio.sleep(0.2)
+        for seq in range(2, 12):
+            board.set("state", json.dumps({"type": "state", "seq": seq}))
+            srv.publish()
+            await asyncio.sleep(0.02)
+        got = []
+        while True:
+            try:
+                got.append(await _read(conn, 0.5))
+            except TimeoutError:
+                break
+        assert [m["seq"] for m in got if m["type"] == "state"] == [2, 3]
+        await conn.write_message(json.dumps({"ack": 2}))
+        newest = await _read(conn)
+        assert newest == {"type": "state", "seq": 11}
+        conn.close()
+
+    asyncio.run(session())
+    assert received == []  # acknowledgements are not commands

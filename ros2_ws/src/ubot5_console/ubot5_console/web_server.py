@@ -163,6 +163,11 @@ class ConsoleServer:
         request_id = ""
         try:
             obj = json.loads(message)
+            if isinstance(obj, dict) and "ack" in obj and len(obj) == 1:
+                client.cursor.acknowledged()
+                if client.cursor.behind and not client.cursor.busy:
+                    self._flush(client)
+                return
             if isinstance(obj, dict):
                 request_id = str(obj.get("id", ""))[:64]
             request_id, command = parse_command(obj)
@@ -185,7 +190,7 @@ class ConsoleServer:
         cursor = client.cursor
         messages = [first] if first is not None else []
         messages += [text for _, text in cursor.take_due(self._board)]
-        if cursor.in_flight:
+        if cursor.busy and not messages:
             return
         rows = self._history.since(client.last_row_t)
         if rows:
@@ -206,7 +211,7 @@ class ConsoleServer:
             client.cursor.in_flight -= 1
             if f.cancelled() or f.exception() is not None:
                 self._closed(client)
-            elif client.cursor.in_flight == 0 and client.cursor.behind:
+            elif not client.cursor.busy and client.cursor.behind:
                 self._flush(client)  # it skipped a publish while busy: send the newest now
 
         future.add_done_callback(done)

@@ -68,7 +68,11 @@ function receive(msg) {
       }
       for (const p of [forcePlot, currentPlot, temperaturePlot]) p.windowS = msg.history_window_s;
       break;
-    case 'state': onState(msg); break;
+    case 'state':
+      onState(msg);
+      // Flow control: the node sends at most two states ahead of what the page handled.
+      if (S.socket.readyState === WebSocket.OPEN) S.socket.send(JSON.stringify({ ack: msg.seq }));
+      break;
     case 'grid':
       S.grid = msg;
       gridView.setGrid(msg);
