@@ -116,6 +116,19 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def _browser_cpu_seconds() -> float:
+    """CPU time [s] of all Chromium processes (this experiment's browser)."""
+    total = 0.0
+    for proc in Path("/proc").iterdir():
+        if proc.name.isdigit():
+            try:
+                if b"/usr/lib/chromium/" in (proc / "cmdline").read_bytes():
+                    total += _cpu_seconds(int(proc.name))
+            except (OSError, ProcessLookupError, IndexError):
+                continue
+    return total
+
+
 def _console_pid(console: Background) -> int:
     """The console_node Python process under scripts/console.sh."""
     for _ in range(50):
@@ -146,11 +159,14 @@ def _measure(browser, url: str, seconds: float, console_pid: int, label: str,
                                timeout=20_000)
         time.sleep(2.0)  # the page's first frames and the layers' first arrival
         start_stats = page.evaluate("() => window.ubot5Console.stats()")
-        cpu0, wall0 = _cpu_seconds(console_pid), time.monotonic()
+        cpu0, browser0, wall0 = _cpu_seconds(console_pid), _browser_cpu_seconds(), \
+            time.monotonic()
         while time.monotonic() - wall0 < seconds:
             time.sleep(1.0)
             progress.update(label, int(time.monotonic() - wall0), int(seconds))
-        cpu = (_cpu_seconds(console_pid) - cpu0) / (time.monotonic() - wall0)
+        elapsed = time.monotonic() - wall0
+        cpu = (_cpu_seconds(console_pid) - cpu0) / elapsed
+        browser_cpu = (_browser_cpu_seconds() - browser0) / elapsed
         stats = page.evaluate("() => window.ubot5Console.stats()")
         state = page.evaluate("() => window.ubot5Console.state")
     finally:
@@ -183,6 +199,7 @@ def _measure(browser, url: str, seconds: float, console_pid: int, label: str,
         "bridge_update_max_ms": state["stats"]["max_ms"],
         "bridge_skipped_publishes": state["stats"]["skipped_publishes"],
         "console_cpu_fraction": cpu,
+        "browser_cpu_fraction": browser_cpu,
         "states": len(arrivals),
     }
     series = {"t_s": ((arrivals - arrivals[0]) / 1000.0).tolist(), "latency_ms": latency.tolist()}
@@ -269,7 +286,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
                      f"{m['latency_p50_ms']:.1f} / {m['latency_p95_ms']:.1f} / "
                      f"{m['latency_max_ms']:.0f}", f"{m['latency_drift_ms']:+.1f}",
                      f"{m['pose_age_p50_ms']:.1f}", f"{m['bridge_update_p50_ms']}",
-                     f"{100 * m['console_cpu_fraction']:.0f} %"))
+                     f"{100 * m['console_cpu_fraction']:.0f} %",
+                     f"{100 * m['browser_cpu_fraction']:.0f} %"))
     all_metrics = {**{f"{case}_{k}": v for case, m in metrics.items() for k, v in m.items()},
                    "update_rate_hz_setting": 20.0, "run_seconds": seconds,
                    "load_average_1min": load_average,
@@ -280,5 +298,5 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         metrics=all_metrics,
         table_header=("case", "rate [Hz]", "interval p95 [ms]", "latency p50 / p95 / max [ms]",
                       "drift [ms]", "pose age p50 [ms]", "bridge update p50 [ms]",
-                      "console CPU"),
+                      "console CPU", "browser CPU"),
         table_rows=rows, artifacts=[plot], notes=notes)
