@@ -241,27 +241,39 @@ function fmtAge(s) {
   return s < 1 ? `${Math.round(1000 * s)} ms` : `${s.toFixed(1)} s`;
 }
 
-function badge(key) {
+// Only touch the DOM where something changed: style and layout work is what costs a
+// browser on a busy machine.
+function setText(el, text) { if (el.textContent !== text) el.textContent = text; }
+function setClass(el, name) { if (el.className !== name) el.className = name; }
+function setAttr(el, key, value) { if (el.getAttribute(key) !== value) el.setAttribute(key, value); }
+
+function updateBadge(span, key) {
   const h = health(key);
   const label = LABELS[key] || key;
-  const latched = S.hello && S.hello.stale_after_s[key] === null;
-  let text = label;
-  if (h.state === 'ok') text = latched ? `${label} ✓` : `${label} ${fmtAge(h.age_s)}`;
+  let text;
+  if (h.state === 'ok') text = `${label} ✓`;
   else if (h.state === 'stale') text = `${label} stale ${fmtAge(h.age_s)}`;
   else if (h.state === 'bad') text = `${label} bad`;
   else text = `${label}: no data`;
-  const span = document.createElement('span');
-  span.className = `badge ${h.state}`;
-  span.dataset.stream = key;
-  span.dataset.state = h.state;
-  span.title = h.reason || `${label}: ok`;
-  span.textContent = text;
-  return span;
+  setClass(span, `badge ${h.state}`);
+  if (span.dataset.state !== h.state) span.dataset.state = h.state;
+  // The age of an ok stream changes every update: it goes in the tooltip, not the badge.
+  setAttr(span, 'title', h.state === 'ok' ? `${label}: ok, last sample ${fmtAge(h.age_s)} old`
+    : h.reason);
+  setText(span, text);
 }
 
 function drawHealth() {
   for (const box of document.querySelectorAll('.health[data-streams]')) {
-    box.replaceChildren(...box.dataset.streams.split(' ').map(badge));
+    const keys = box.dataset.streams.split(' ');
+    if (box.children.length !== keys.length) {
+      box.replaceChildren(...keys.map((key) => {
+        const span = document.createElement('span');
+        span.dataset.stream = key;
+        return span;
+      }));
+    }
+    keys.forEach((key, i) => updateBadge(box.children[i], key));
   }
 }
 
@@ -295,15 +307,19 @@ function drawMaps() {
     pose: pose.value, poseOk: pose.ok, start: start.value, startOk: start.ok,
     goals: goals.value, goalsOk: goals.ok, path, pathOk, note: mapNote(),
   };
-  gridView.draw(scene);
   const pot = health('potential');
-  potentialView.draw({
-    ...scene,
-    note: pot.state === 'ok' ? scene.note : `potential ${pot.state}: ${pot.reason}`,
-  });
-  $('potential-range').textContent = S.potential && !S.potential.invalid && pot.state === 'ok'
+  const potNote = pot.state === 'ok' ? scene.note : `potential ${pot.state}: ${pot.reason}`;
+  const key = JSON.stringify([scene.pose, scene.poseOk, scene.start, scene.startOk, scene.goals,
+    scene.goalsOk, pathOk, scene.note, potNote]);
+  if (key !== S.mapKey || S.path !== S.mapPath || S.grid !== S.mapGrid
+      || S.potential !== S.mapPotential) {
+    S.mapKey = key; S.mapPath = S.path; S.mapGrid = S.grid; S.mapPotential = S.potential;
+    gridView.draw(scene);
+    potentialView.draw({ ...scene, note: potNote });
+  }
+  setText($('potential-range'), S.potential && !S.potential.invalid && pot.state === 'ok'
     ? `(log10(1 − φ), ${S.potential.min.toPrecision(3)} … ${S.potential.max.toPrecision(3)})`
-    : '';
+    : '');
   const info = [];
   if (S.grid && !S.grid.invalid) {
     const g = S.grid;
@@ -316,7 +332,7 @@ function drawMaps() {
       `${pose.ok ? '' : ' (stale)'}`);
   }
   if (goals.value) info.push(`${goals.value.length} goal(s)`);
-  $('map-info').textContent = info.join(' · ');
+  setText($('map-info'), info.join(' · '));
 }
 
 function drawArms() {
@@ -324,19 +340,23 @@ function drawArms() {
   for (const arm of ['left', 'right']) {
     const w = shown(`${arm}_wrench`);
     arms[arm] = w.value ? { ...w.value, state: w.state } : { state: w.state };
-    $(`${arm}-force`).textContent = w.ok ? `${w.value.magnitude_n.toFixed(2)} N` : `— (${w.state})`;
-    $(`${arm}-force`).className = w.ok ? '' : 'stale-value';
+    setText($(`${arm}-force`), w.ok ? `${w.value.magnitude_n.toFixed(2)} N` : `— (${w.state})`);
+    setClass($(`${arm}-force`), w.ok ? '' : 'stale-value');
     const c = shown(`${arm}_compliance`);
-    $(`${arm}-compliance`).textContent = c.ok
+    setText($(`${arm}-compliance`), c.ok
       ? `${c.value.mode}${c.value.inputs_fresh ? '' : ' (inputs stale)'}`
-      : `— (${c.state})`;
+      : `— (${c.state})`);
     const t = health(`${arm}_tare`);
     const tv = t.state === 'ok' ? S.state.values[`${arm}_tare`] : null;
-    $(`${arm}-tare-state`).textContent = tv
+    setText($(`${arm}-tare-state`), tv
       ? (tv.tared ? `tared${tv.settled ? ', settled' : ', not settled'}` : 'not tared')
-      : `— (${t.state})`;
+      : `— (${t.state})`);
   }
-  forceView.draw(arms);
+  const key = JSON.stringify(arms);
+  if (key !== S.forceKey) {
+    S.forceKey = key;
+    forceView.draw(arms);
+  }
 }
 
 function jointSeries(column) {
@@ -352,7 +372,12 @@ function jointSeries(column) {
   return series;
 }
 
+const PLOT_PERIOD_MS = 200;  // a 30 s plot moves about a pixel per 70 ms
+
 function drawPlots() {
+  const now = performance.now();
+  if (now - (S.plotDrawnAt || 0) < PLOT_PERIOD_MS) return;
+  S.plotDrawnAt = now;
   const tNow = S.state ? S.state.t : Date.now() / 1000;
   const staleNote = (key) => {
     const h = health(key);
@@ -389,12 +414,12 @@ function drawGrasp() {
   const status = $('grasp-status');
   const available = S.state && S.state.services.grasp;
   if (!g) {
-    status.className = `badge ${available ? 'ok' : 'missing'}`;
-    status.textContent = available ? 'idle (server ready)' : 'no grasp server';
+    setClass(status, `badge ${available ? 'ok' : 'missing'}`);
+    setText(status, available ? 'idle (server ready)' : 'no grasp server');
     return;
   }
-  status.className = `badge ${{ succeeded: 'ok', failed: 'bad', rejected: 'bad', cancelled: 'stale' }[g.status] || 'ok'}`;
-  status.textContent = g.status;
+  setClass(status, `badge ${{ succeeded: 'ok', failed: 'bad', rejected: 'bad', cancelled: 'stale' }[g.status] || 'ok'}`);
+  setText(status, g.status);
   if (S.graspDrawn === g) return;
   S.graspDrawn = g;
   const body = $('grasp-table').querySelector('tbody');
@@ -419,40 +444,39 @@ function drawGrasp() {
 function drawHeader() {
   const c = connectionHealth();
   const conn = $('connection');
-  conn.className = `badge ${c.state}`;
-  conn.textContent = c.text;
+  setClass(conn, `badge ${c.state}`);
+  setText(conn, c.text);
   document.body.classList.toggle('connection-stale', c.state !== 'ok');
   const lat = S.stats.latencyMs.slice(-20).sort((a, b) => a - b);
   const p50 = lat.length ? lat[Math.floor(lat.length / 2)] : null;
-  $('rate').textContent = S.state
+  setText($('rate'), S.state
     ? `${measuredRateHz().toFixed(1)} Hz · latency ${p50 === null ? '?' : Math.max(0, p50).toFixed(0)} ms`
-    : '';
+    : '');
   const nav = shown('navigator');
   const badgeEl = $('navigator-status');
   if (nav.value) {
     const v = nav.value;
-    badgeEl.className = `badge ${nav.ok ? 'ok' : 'stale'}`;
-    badgeEl.textContent = `navigator: ${v.state}${nav.ok ? '' : ' (stale)'} · ${v.bumps} bumps · ` +
-      `${v.distance_m === null ? '?' : v.distance_m.toFixed(2)} m · ${v.elapsed_s === null ? '?' : v.elapsed_s.toFixed(0)} s`;
-    badgeEl.title = v.message;
+    setClass(badgeEl, `badge ${nav.ok ? 'ok' : 'stale'}`);
+    setText(badgeEl, `navigator: ${v.state}${nav.ok ? '' : ' (stale)'} · ${v.bumps} bumps · ` +
+      `${v.distance_m === null ? '?' : v.distance_m.toFixed(2)} m · ${v.elapsed_s === null ? '?' : v.elapsed_s.toFixed(0)} s`);
+    setAttr(badgeEl, 'title', v.message);
   } else {
-    badgeEl.className = `badge ${nav.state}`;
-    badgeEl.textContent = `navigator: ${nav.state === 'missing' ? 'no status' : nav.state}`;
-    badgeEl.title = health('navigator').reason;
+    setClass(badgeEl, `badge ${nav.state}`);
+    setText(badgeEl, `navigator: ${nav.state === 'missing' ? 'no status' : nav.state}`);
+    setAttr(badgeEl, 'title', health('navigator').reason);
   }
   // Buttons of services that are not there are disabled, saying why.
   const services = S.state ? S.state.services : {};
   for (const button of document.querySelectorAll('button[data-service]')) {
     const name = button.dataset.service;
     const ready = S.connected && services[name] === true;
-    button.disabled = !ready || button.dataset.busy === '1';
-    button.title = ready ? name : `${name} is not available`;
-  }
-  if (S.grasp) {
-    $('grasp-start').disabled ||= ['sending', 'active', 'cancelling'].includes(S.grasp.status);
-    $('grasp-cancel').disabled ||= S.grasp.status !== 'active';
-  } else {
-    $('grasp-cancel').disabled = true;
+    let disabled = !ready || button.dataset.busy === '1';
+    if (button.id === 'grasp-start' && S.grasp) {
+      disabled ||= ['sending', 'active', 'cancelling'].includes(S.grasp.status);
+    }
+    if (button.id === 'grasp-cancel') disabled ||= !S.grasp || S.grasp.status !== 'active';
+    if (button.disabled !== disabled) button.disabled = disabled;
+    setAttr(button, 'title', ready ? name : `${name} is not available`);
   }
 }
 
