@@ -116,8 +116,9 @@ def test_hello_then_state_with_every_stream_missing(page):
     assert hello["topics"]["grid"] == "/planner/grid"
     assert hello["stale_after_s"]["pose"] == 0.5 and hello["stale_after_s"]["grid"] is None
     state = page.latest_state()
-    assert state["health"]["left_wrench"]["state"] == "missing"
-    assert state["values"] == {}
+    sensors = ("pose", "left_wrench", "right_wrench", "currents", "temperatures", "navigator")
+    assert all(state["health"][key]["state"] == "missing" for key in sensors), state["health"]
+    assert not set(sensors) & set(state["values"])
     assert state["services"]["navigator/start"] is False
 
 
