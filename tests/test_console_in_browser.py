@@ -90,10 +90,13 @@ def sim(probe):
 
 @pytest.fixture(scope="module")
 def planner(probe, sim):
-    """The issue-6 planner node with its configuration (75 x 75 cells over 5 m x 5 m)."""
-    proc = _start_node("ubot5_planner", "planner_node")
-    yield proc
-    proc.stop()
+    """The issue-6 planner node with its configuration (75 x 75 cells over 5 m x 5 m), and
+    its navigator (no compliance controller here: the arms hold the bumper posture)."""
+    procs = [_start_node("ubot5_planner", "planner_node"),
+             _start_node("ubot5_planner", "navigator_node", "-p", "use_compliance:=false")]
+    yield procs[0]
+    for proc in procs:
+        proc.stop()
 
 
 @pytest.fixture(scope="module")
@@ -167,6 +170,7 @@ def _cells_to_check(grid, avoid_m: list[tuple[float, float]], path_xy) -> dict:
 
 def test_grid_renders(page, probe, planner):
     from nav_msgs.msg import OccupancyGrid
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
     from ubot5_interfaces.msg import ContactEvent
 
     probe.subscribe(OccupancyGrid, "/planner/grid", qos=LATCHED)
@@ -182,10 +186,21 @@ def test_grid_renders(page, probe, planner):
     contact.contact_point.x, contact.contact_point.y, contact.contact_point.z = 0.0, 0.9, 0.3
     contact.contact_normal.y = -1.0
     contact.force_n.y = -5.0
-    probe.publisher(ContactEvent, "/contact_events",
-                    QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)).publish(contact)
-    page.wait_for_function("() => window.ubot5Console.grid.counts.sensed_obstacle > 0",
-                           timeout=15_000)
+    pub = probe.publisher(ContactEvent, "/contact_events",
+                          QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE))
+    deadline = time.monotonic() + 15.0
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)  # a message published before the planner matched would be lost
+    for _ in range(10):  # the same contact again inserts the same cells
+        pub.publish(contact)
+        try:
+            page.wait_for_function("() => window.ubot5Console.grid.counts.sensed_obstacle > 0",
+                                   timeout=3_000)
+            break
+        except PlaywrightTimeout:
+            continue
+    assert page.evaluate("() => window.ubot5Console.grid.counts.sensed_obstacle") > 0, \
+        "the planner inserted no sensed obstacle:\n" + planner.output()[-2000:]
     page.wait_for_timeout(300)  # a frame drawn with everything
     grid = probe.wait_for("/planner/grid")[-1]
     deadline = time.monotonic() + 5.0
@@ -330,35 +345,34 @@ def test_grasp_feedback_table(page, probe):
 
 
 def test_run_makes_the_robot_move(page, probe, planner):
-    # No compliance controller here: the arms hold the bumper posture.
-    navigator = _start_node("ubot5_planner", "navigator_node", "-p", "use_compliance:=false")
-    try:
-        probe.subscribe(Odometry, "/odom")
-        first = probe.wait_for("/odom")[-1].pose.pose.position
-        # One goal 1 m ahead in the open, placed by a click like the operator would.
-        page.check("input[name=click-mode][value=only_goal]")
-        px, py = page.evaluate("([x, y]) => window.ubot5Console.canvasPoint(x, y)",
-                               [first.x + 1.0, first.y])
-        page.click("#grid-canvas", position={"x": px, "y": py})
-        page.wait_for_function("() => window.ubot5Console.state.services['navigator/start']"
-                               " && window.ubot5Console.health('navigator').state === 'ok'",
-                               timeout=30_000)
+    probe.subscribe(Odometry, "/odom")
+    first = probe.wait_for("/odom")[-1].pose.pose.position
+    # One goal 1 m ahead in the open, placed by a click like the operator would.
+    page.check("input[name=click-mode][value=only_goal]")
+    px, py = page.evaluate("([x, y]) => window.ubot5Console.canvasPoint(x, y)",
+                           [first.x + 1.0, first.y])
+    page.click("#grid-canvas", position={"x": px, "y": py})
+    page.wait_for_function("() => window.ubot5Console.state.services['navigator/start']"
+                           " && window.ubot5Console.health('navigator').state === 'ok'",
+                           timeout=30_000)
+    for _attempt in range(3):  # "no odometry yet" right after the navigator started
         page.click("#run")
-        reply = page.wait_for_selector("#log li:has-text('navigator/start:')", timeout=15_000)
-        assert reply.get_attribute("class") == "ok", reply.inner_text()
-        deadline = time.monotonic() + 20.0
-        moved = 0.0
-        while time.monotonic() < deadline and moved < 0.2:
-            last = probe.messages("/odom")[-1].pose.pose.position
-            moved = math.dist((first.x, first.y), (last.x, last.y))
-            time.sleep(0.1)
-        SCREENSHOTS.mkdir(parents=True, exist_ok=True)
-        page.screenshot(path=str(SCREENSHOTS / "console_run.png"), full_page=True)
-        page.click("#stop")
-        assert moved >= 0.2, f"the robot moved {moved:.2f} m after Run:\n" + \
-            navigator.output()[-3000:]
-    finally:
-        navigator.stop()
+        reply = page.wait_for_selector("#log li:nth-child(1):has-text('navigator/start:')",
+                                       timeout=15_000)
+        if reply.get_attribute("class") == "ok" or "no odometry yet" not in reply.inner_text():
+            break
+        page.wait_for_timeout(1000)
+    assert reply.get_attribute("class") == "ok", reply.inner_text()
+    deadline = time.monotonic() + 20.0
+    moved = 0.0
+    while time.monotonic() < deadline and moved < 0.2:
+        last = probe.messages("/odom")[-1].pose.pose.position
+        moved = math.dist((first.x, first.y), (last.x, last.y))
+        time.sleep(0.1)
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SCREENSHOTS / "console_run.png"), full_page=True)
+    page.click("#stop")
+    assert moved >= 0.2, f"the robot moved {moved:.2f} m after Run"
 
 
 def test_page_stayed_connected(page):

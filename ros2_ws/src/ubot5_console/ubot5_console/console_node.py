@@ -291,6 +291,8 @@ class ConsoleNode(Node):
                 stream.health.received(now)
             except (views.MessageError, MapLayerError, PathCdrError) as exc:
                 stream.value = None
+                if stream.key == "grid":
+                    self._geometry = None
                 stream.health.rejected(now, str(exc))
                 self._warn(stream.key, f"{stream.sampler.resolved_topic}: not shown: {exc}")
             if stream.key in LAYERS:

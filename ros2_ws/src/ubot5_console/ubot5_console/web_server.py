@@ -71,6 +71,7 @@ class ConsoleServer:
         self._on_command = on_command
         self._log = log
         self._clients: dict[int, _Socket] = {}
+        self._clients_lock = threading.Lock()  # read by other threads for statistics
         self._keys = itertools.count(1)
         self._loop: tornado.ioloop.IOLoop | None = None
         self._thread: threading.Thread | None = None
@@ -103,10 +104,12 @@ class ConsoleServer:
             self._loop.add_callback(self._send_reply, key, payload)
 
     def client_count(self) -> int:
-        return len(self._clients)
+        with self._clients_lock:
+            return len(self._clients)
 
     def client_stats(self) -> dict:
-        clients = list(self._clients.values())
+        with self._clients_lock:
+            clients = list(self._clients.values())
         return {"clients": len(clients),
                 "skipped_publishes": sum(c.cursor.skipped_publishes for c in clients)}
 
@@ -142,19 +145,24 @@ class ConsoleServer:
     def _shutdown(self) -> None:
         if self._http is not None:
             self._http.stop()
-        for client in list(self._clients.values()):
+        with self._clients_lock:
+            clients = list(self._clients.values())
+        for client in clients:
             client.close()
         tornado.ioloop.IOLoop.current().stop()
 
     def _opened(self, client: _Socket) -> None:
         client.key = next(self._keys)
-        self._clients[client.key] = client
+        with self._clients_lock:
+            self._clients[client.key] = client
         client.set_nodelay(True)
         self._log(f"page connected ({client.request.remote_ip}); {len(self._clients)} open")
         self._flush(client, first=self._hello())
 
     def _closed(self, client: _Socket) -> None:
-        if self._clients.pop(client.key, None) is not None:
+        with self._clients_lock:
+            gone = self._clients.pop(client.key, None) is not None
+        if gone:
             self._log(f"page disconnected; {len(self._clients)} open")
 
     def _received(self, client: _Socket, message) -> None:
@@ -183,7 +191,9 @@ class ConsoleServer:
             self._write(client, json.dumps({"type": "reply", **payload}))
 
     def _flush_all(self) -> None:
-        for client in list(self._clients.values()):
+        with self._clients_lock:
+            clients = list(self._clients.values())
+        for client in clients:
             self._flush(client)
 
     def _flush(self, client: _Socket, first: str | None = None) -> None:
