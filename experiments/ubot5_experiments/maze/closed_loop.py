@@ -26,7 +26,7 @@ PHYSICS_RATE_HZ = 1000.0  # the simulator's lowest rate: 20+ mazes must fit on 2
 SAMPLE_RATE_HZ = 500.0
 END_EFFECTORS = ("left_end_effector", "right_end_effector")
 # Contact forces are scored averaged over 10 ms (5 samples at 500 Hz): a rigid sphere's
-# contact impulse in a 0.5 ms physics step is no force anything would feel or measure.
+# contact impulse in one 1 ms physics step is no force anything would feel or measure.
 FORCE_WINDOW_SAMPLES = 5
 
 
