@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main demo: the simulated uBot-5 with its arms moving through a posture sequence.
 #   scripts/demo.sh [--duration SECONDS]     (default: until Ctrl-C)
-# Later demos (maze, grasp) come as: scripts/demo.sh maze | grasp
+# scripts/demo.sh grasp [--rtf F] [--seed N]: one grasp by probing (scripts/demo_grasp.sh)
+# Later demos (maze) come as: scripts/demo.sh maze
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 duration=0
@@ -10,7 +11,8 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --duration) duration="$2"; shift 2 ;;
     postures) scenario=postures; shift ;;
-    maze|grasp) echo "demo '$1' is not implemented yet (see the open issues)" >&2; exit 2 ;;
+    grasp) shift; exec "$root/scripts/demo_grasp.sh" "$@" ;;
+    maze) echo "demo '$1' is not implemented yet (see the open issues)" >&2; exit 2 ;;
     -h|--help) sed -n '2,5p' "$0"; exit 0 ;;
     *) echo "unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac

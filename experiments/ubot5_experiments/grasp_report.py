@@ -61,8 +61,9 @@ def _plots(logs, scores, out: Path) -> list[Path]:
     s = log.samples
     fig, ax = plt.subplots(figsize=(6.5, 6))
     radius = log.spec.diameter_m / 2
-    for center, style, label in ((s["bucket"][0], "-", "bucket at start"),
-                                 (s["bucket"][-1], ":", "bucket at the end")):
+    squeeze = next((k for k, phase in enumerate(s["phase"]) if phase == "squeeze"), -1)
+    for center, style, label in ((s["bucket"][0], "-", "bucket at the start (truth)"),
+                                 (s["bucket"][squeeze], ":", "bucket when the squeeze began")):
         ax.add_patch(plt.Circle(center[:2], radius, fill=False, ls=style, color="tab:blue",
                                 label=label))
     for arm, color in (("left", "tab:red"), ("right", "tab:green")):

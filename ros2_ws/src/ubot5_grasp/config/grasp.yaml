@@ -31,6 +31,7 @@ grasp:
     max_step_rad: 0.436332
     retract_speed_m_s: 0.08
     retract_tolerance_m: 0.015
+    max_replan_shift_m: 0.12
     squeeze_force_n: 16.0
     squeeze_speed_m_s: 0.06
     max_squeeze_travel_m: 0.15
@@ -40,8 +41,8 @@ grasp:
     hold_s: 5.0
     lost_compression_fraction: 0.35
     release_clearance_m: 0.04
-    move_timeout_s: 8.0
-    mode_timeout_s: 2.0
+    move_timeout_s: 6.0
+    mode_timeout_s: 5.0
     approach_timeout_s: 15.0
     push_timeout_s: 4.0
     lift_timeout_s: 10.0

@@ -20,6 +20,7 @@ from ubot5_grasp.wrench_residual import epsilon
 
 DT = 0.01
 K = 250.0  # spring stiffness [N/m]
+LAG_TIME_CONSTANT_S = 0.6
 
 
 class FakeArms:
@@ -27,16 +28,19 @@ class FakeArms:
     spring outside a circle of radius `rho` (end-effector centres) with stick-slip friction
     `mu`; endpoint mode moves it straight to its target."""
 
-    def __init__(self, center_xy, rho, mu=0.0, z=0.44):
+    def __init__(self, center_xy, rho, mu=0.0, z=0.44, lag_m=0.0):
         self.center = np.asarray(center_xy, float)
         self.rho = rho
         self.mu = mu
+        # A free arm trails its equilibrium moving at 4 cm/s by lag_m (friction, damping); the
+        # lag builds up over LAG_TIME_CONSTANT_S as the equilibrium starts to move.
+        self.lag_s = lag_m / 0.04
         self.present = True
         self.arms = {}
         for arm, y in (("left", 0.3), ("right", -0.3)):
             x = np.array([0.1, y, z])
             self.arms[arm] = dict(mode="hold", pending=None, x=x, e=x.copy(), eq_target=None,
-                                  ep_target=None, push=None)
+                                  ep_target=None, push=None, lag=np.zeros(3))
         self.pushes = 0
 
     def apply(self, t, orders):
@@ -107,12 +111,15 @@ class FakeArms:
                 a["mode"], a["pending"] = a["pending"], None
                 a["e"] = a["x"].copy()
             if a["mode"] == "compliant":
+                e_before = a["e"].copy()
                 if a["eq_target"] is not None:
                     delta = a["eq_target"] - a["e"]
                     dist = np.linalg.norm(delta)
                     a["e"] = a["e"] + delta * min(1.0, 0.1 * DT / max(dist, 1e-12))
+                velocity = (a["e"] - e_before) / DT
+                a["lag"] += (self.lag_s * velocity - a["lag"]) * DT / LAG_TIME_CONSTANT_S
                 f_push, active = self._push_force(a, t)
-                goal = a["e"] + f_push / K
+                goal = a["e"] + f_push / K - a["lag"]
                 if self._inside(goal):
                     a["x"] = self._settle_on_surface(a["x"], goal)
                 else:
@@ -183,6 +190,25 @@ def test_probing_converges_then_squeezes_lifts_and_holds(offset, mu):
     for arm in ARMS:
         a = plant.arms[arm]
         assert np.linalg.norm(K * (a["e"] - a["x"])[:2]) >= 16.0 - 0.2
+
+
+def test_a_free_arm_lagging_its_equilibrium_is_not_a_contact():
+    """Friction makes a moving compliant arm trail its equilibrium by more than the touch
+    deflection; only a stalled end-effector counts as touching."""
+    plant = FakeArms([0.26, 0.0], rho=0.12, lag_m=0.015)
+    machine = GraspMachine(GraspSettings(max_probes=1, hold_s=0.5))
+    machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
+    rows = []
+    run(machine, plant, 60.0, on_step=lambda t, out: out.record and rows.append(out.record))
+    assert rows, "no probe finished"
+    for contact in rows[0].contacts:  # on the surface, not 1.5 cm short of it
+        radial = np.hypot(*(contact.end_effector_m[:2] - plant.center))
+        assert radial == pytest.approx(plant.rho, abs=2e-3)
+    plant.present = False
+    machine = GraspMachine()
+    machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
+    _, outputs = run(machine, plant, 60.0)
+    assert outputs[-1].outcome.reason == REASON_NO_CONTACT
 
 
 def test_the_first_probe_finds_the_contacts_of_a_centred_object():

@@ -8,7 +8,8 @@ and `{arm}_arm/endpoint_target` (geometry_msgs/PointStamped, base frame); calls
 interface) and the action `{arm}_arm/apply_force_profile` (ApplyForceProfile).
 
 Service and action calls are asynchronous; a refused or failed call is reported through
-`failures` (read and cleared by the node), which aborts the grasp.
+`failures` (read and cleared by the node), which aborts the grasp; a push the controller cut
+short (its watchdog held the arm) only through `notes` (a warning).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import threading
 import time
 
 import numpy as np
+from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import PointStamped, Vector3, WrenchStamped
 from rclpy.action import ActionClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -51,7 +53,8 @@ class ArmLink:
         self._state_wall = -np.inf
         self._force: np.ndarray | None = None
         self._force_wall = -np.inf
-        self.failures: list[str] = []
+        self.failures: list[str] = []  # abort the grasp
+        self.notes: list[str] = []  # only worth a warning
         self._profile_goal = None  # ClientGoalHandle of the running push
         self._last_target: dict[str, np.ndarray] = {}
         node.create_subscription(ComplianceState, f"{prefix}/compliance_state", self._on_state,
@@ -169,6 +172,11 @@ class ArmLink:
             failures, self.failures = self.failures, []
         return failures
 
+    def take_notes(self) -> list[str]:
+        with self._lock:
+            notes, self.notes = self.notes, []
+        return notes
+
     def _mode_done(self, future, mode: str) -> None:
         try:
             response = future.result()
@@ -200,8 +208,8 @@ class ArmLink:
         except Exception as exc:
             self._fail(f"apply_force_profile failed: {exc}")
             return
-        # A push that was cancelled (by the grasp) is not a failure.
-        from action_msgs.msg import GoalStatus
-
+        # A push cancelled by the grasp is no failure; one the controller aborted (its
+        # watchdog held the arm) leaves that push short, which the probe survives.
         if result.status == GoalStatus.STATUS_ABORTED:
-            self._fail(f"apply_force_profile aborted: {result.result.message}")
+            with self._lock:
+                self.notes.append(f"{self.arm} arm: push cut short: {result.result.message}")

@@ -40,6 +40,7 @@ Outcome reasons: "" (success), "no contact found", "object lost", "limits reache
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -60,6 +61,9 @@ from ubot5_grasp.wrench_residual import (
 ARMS = ("left", "right")
 Z_AXIS = np.array([0.0, 0.0, 1.0])
 MOVE_TOLERANCE_M = 0.006
+MOVE_ACCEPT_M = 0.02  # after the move time-out, a start this close still does
+STALL_WINDOW_S = 0.25  # a probing end-effector is blocked when, over this window, it ...
+STALL_FRACTION = 0.3  # ... moved less than this fraction of the probe's travel
 LOST_DEBOUNCE_S = 0.1
 
 REASON_NO_CONTACT = "no contact found"
@@ -190,6 +194,17 @@ class _ProbeArm:
     done: bool = False
     recorded: list = field(default_factory=list)
     forces: list = field(default_factory=list)
+    history: deque = field(default_factory=deque)  # (t [s], end-effector along direction [m])
+
+    def stalled(self, t_s: float, position_m: np.ndarray, window_s: float,
+                max_progress_m: float) -> bool:
+        """Whether the end-effector has moved less than `max_progress_m` along the probe
+        direction over the last `window_s` (it is blocked, not lagging behind)."""
+        self.history.append((t_s, float(position_m @ self.direction)))
+        while len(self.history) > 1 and self.history[1][0] <= t_s - window_s:
+            self.history.popleft()
+        t0, s0 = self.history[0]
+        return t_s - t0 >= 0.8 * window_s and self.history[-1][1] - s0 < max_progress_m
 
 
 def _deg360(theta_rad: float) -> float:
@@ -438,12 +453,18 @@ class GraspMachine:
             if t_s - self._settle_start >= self.settings.settle_s:
                 self._enter("enter_compliant", t_s)
         elif self._elapsed(t_s) > self.settings.move_timeout_s:
-            self._fail(t_s, REASON_LIMITS, "probe start not reached within "
-                       f"{self.settings.move_timeout_s:g} s (off by {max(errors):.3f} m)")
+            if max(errors) <= MOVE_ACCEPT_M:  # friction holds it a little off: close enough
+                self._enter("enter_compliant", t_s)
+            else:
+                self._fail(t_s, REASON_LIMITS, "probe start not reached within "
+                           f"{self.settings.move_timeout_s:g} s (off by {max(errors):.3f} m)")
 
     def _enter_enter_compliant(self, t_s: float) -> None:
         for arm in ARMS:
             self._order(arm).tare = True
+            # The equilibrium starts where the arm is; without a target of its own it would
+            # head for the last one (the previous probe's retreat).
+            self._order(arm).equilibrium_target_m = self._probe[arm].start_m.copy()
         self._set_mode("compliant")
 
     def _run_enter_compliant(self, t_s: float, sense) -> None:
@@ -471,17 +492,29 @@ class GraspMachine:
         s = self.settings
         dt = max(0.0, t_s - self._last_t)
         self._last_t = t_s
+        # While a controller holds an arm (stale inputs) the probe waits.
+        running = all(sense[a].mode == "compliant" and sense[a].inputs_fresh for a in ARMS)
         both_touched = all(self._probe[a].touched for a in ARMS)
+        window = STALL_WINDOW_S
         for arm in ARMS:
             p = self._probe[arm]
+            if not running:
+                p.history.clear()
+                continue
             deflection = self._probe_deflection(arm, sense)
-            if not p.touched and deflection >= s.touch_deflection_m:
+            # A contact: the deflection passes the threshold and the end-effector has stopped
+            # (friction makes a free arm lag its moving equilibrium by several mm too).
+            stalled = p.stalled(t_s, sense[arm].endpoint_m, window,
+                                STALL_FRACTION * s.probe_speed_m_s * window)
+            if not p.touched and deflection >= s.touch_deflection_m and stalled:
                 p.touched = True
-            if deflection >= s.probe_deflection_m:
+            if p.touched and deflection >= s.probe_deflection_m and stalled:
                 p.done = True
             waiting = p.touched and not both_touched
             if not p.done and not waiting:
                 p.travel_m += s.probe_speed_m_s * dt
+        for arm in ARMS:
+            p = self._probe[arm]
             self._order(arm).equilibrium_target_m = p.origin_m + p.travel_m * p.direction
         gap = float(np.linalg.norm(sense["left"].endpoint_m - sense["right"].endpoint_m))
         untouched = [a for a in ARMS if not self._probe[a].touched]
@@ -519,12 +552,9 @@ class GraspMachine:
             self._order(arm).push = Push(sign * tangent, s.push_force_n, s.push_ramp_s,
                                          s.push_hold_s)
         self._push_start = t_s
-        self._push_seen_active = False
 
     def _run_push(self, t_s: float, sense) -> None:
         s = self.settings
-        if any(sense[a].profile_active for a in ARMS):
-            self._push_seen_active = True
         profile_end = self._push_start + 2 * s.push_ramp_s + s.push_hold_s
         busy = any(sense[a].profile_active for a in ARMS)
         if t_s > profile_end + s.push_timeout_s:
@@ -604,26 +634,38 @@ class GraspMachine:
                     <= s.retract_tolerance_m for a in ARMS)
         if close or (glides_done and self._elapsed(t_s) > s.move_timeout_s):
             self._glides = {}
-            self._plan_next_probe()
-            self._enter("move_to_start", t_s)
+            problem = self._plan_next_probe()
+            if problem:
+                self._fail(t_s, REASON_LIMITS, problem)
+            else:
+                self._enter("move_to_start", t_s)
 
-    def _plan_next_probe(self) -> None:
+    def _plan_next_probe(self) -> str:
         """New starts: the pseudo-inverse step in (theta_1, theta_2) on the fitted circle,
-        probing along the last inward normals so that the equilibrium ends on the new ray."""
+        probing along the last inward normals so that the equilibrium ends on the new ray.
+        Returns what is wrong when the step makes no sense ("" when it does)."""
         s = self.settings
         estimates, normals, thetas, fit = self._last_estimates
         step = residual_step_rad(thetas[0], thetas[1], s.step_gain, s.max_step_rad)
         depth = s.probe_deflection_m
+        planned = {}
         for k, arm in enumerate(ARMS):
             theta = thetas[k] + step[k]
             ray = np.array([math.cos(theta), math.sin(theta)])
             final_xy = fit.center_xy_m + (fit.radius_m - depth) * ray
             direction = normals[k]
             start_xy = final_xy - (depth + s.approach_clearance_m) * direction[:2]
-            self._probe[arm] = _ProbeArm(np.array([start_xy[0], start_xy[1], self._grasp_z]),
-                                         direction.copy())
+            shift = float(np.linalg.norm(start_xy - estimates[k].end_effector_m[:2]))
+            if shift > s.max_replan_shift_m:
+                return (f"implausible contacts: the {arm} arm's next probe would start "
+                        f"{shift:.2f} m from its last contact (circle radius "
+                        f"{fit.radius_m:.2f} m)")
+            planned[arm] = _ProbeArm(np.array([start_xy[0], start_xy[1], self._grasp_z]),
+                                     direction.copy())
+        self._probe.update(planned)
         self._travel_limit = min(s.max_probe_travel_m,
                                  2 * (s.approach_clearance_m + depth) + 0.05)
+        return ""
 
     # -- squeeze, lift, hold -----------------------------------------------------------------
     def _enter_squeeze(self, t_s: float) -> None:
@@ -744,6 +786,8 @@ class GraspMachine:
 
     def _enter_release(self, t_s: float) -> None:
         self._glides = {}
+        for arm in ARMS:  # hold the equilibria where they are until the release moves them
+            self._order(arm).equilibrium_target_m = self._sense[arm].equilibrium_m.copy()
         self._set_mode("compliant")
         self._release_ready = False
 

@@ -28,6 +28,7 @@ from dataclasses import fields
 import numpy as np
 import rclpy
 from geometry_msgs.msg import Point, Vector3
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
@@ -148,6 +149,8 @@ class GraspNode(Node):
         t_s = min(stamps)
         with self._lock:
             for link in self._links.values():
+                for note in link.take_notes():
+                    self._warn(note)
                 for failure in link.take_failures():
                     self._warn(failure)
                     self.machine.cancel(REASON_LIMITS, failure)
@@ -161,10 +164,21 @@ class GraspNode(Node):
                 self._links[arm].carry_out(order)
             if out.record is not None:
                 self._records.append((out.record, "probe"))
+                self._log_probe(out.record)
             elif out.phase_changed and self.machine.records:
                 self._records.append((self.machine.records[-1], self.machine.phase))
             if out.outcome is not None:
                 self._outcome = out.outcome
+
+    def _log_probe(self, record) -> None:
+        parts = []
+        for arm, contact in zip(ARMS, record.contacts):
+            p, n = contact.end_effector_m, contact.normal
+            parts.append(f"{arm} at ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m, inward "
+                         f"({n[0]:.2f}, {n[1]:.2f}), spread {1000 * contact.spread_m:.0f} mm")
+        self.get_logger().info(
+            f"probe {record.probe}: theta {record.theta_deg[0]:.1f} / {record.theta_deg[1]:.1f}"
+            f" deg, epsilon {record.epsilon:.4f}; " + "; ".join(parts))
 
     # -- the action --------------------------------------------------------------------------
     def _goal_values_ok(self, goal) -> bool:
@@ -322,6 +336,9 @@ def main(args=None) -> None:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise  # a real failure, not Ctrl-C shutting the context down under spin()
     except (ValueError, GraspSettingsError) as exc:
         if node is None:
             rclpy.logging.get_logger("grasp").fatal(f"cannot start: {exc}")

@@ -50,6 +50,9 @@ class GraspSettings:
     max_step_rad: float = math.radians(25.0)
     retract_speed_m_s: float = 0.08
     retract_tolerance_m: float = 0.015
+    # A step that would start the next probe farther than this from the last contact means
+    # the contact estimates do not describe a convex object: "limits reached".
+    max_replan_shift_m: float = 0.12
     # Squeeze, lift, hold.
     squeeze_force_n: float = 16.0
     squeeze_speed_m_s: float = 0.06
@@ -63,8 +66,8 @@ class GraspSettings:
     lost_compression_fraction: float = 0.35
     release_clearance_m: float = 0.04
     # Per-phase time limits [s].
-    move_timeout_s: float = 8.0
-    mode_timeout_s: float = 2.0
+    move_timeout_s: float = 6.0
+    mode_timeout_s: float = 5.0
     approach_timeout_s: float = 15.0
     push_timeout_s: float = 4.0
     lift_timeout_s: float = 10.0
@@ -73,8 +76,8 @@ class GraspSettings:
         positive = ("approach_half_width_m", "probe_speed_m_s", "touch_deflection_m",
                     "probe_deflection_m", "max_probe_travel_m", "push_ramp_s",
                     "residual_threshold", "step_gain", "max_step_rad", "retract_speed_m_s",
-                    "retract_tolerance_m", "squeeze_force_n", "squeeze_speed_m_s",
-                    "max_squeeze_travel_m", "lift_height_m", "lift_speed_m_s",
+                    "retract_tolerance_m", "max_replan_shift_m", "squeeze_force_n",
+                    "squeeze_speed_m_s", "max_squeeze_travel_m", "lift_height_m", "lift_speed_m_s",
                     "release_clearance_m", "move_timeout_s", "mode_timeout_s",
                     "approach_timeout_s", "push_timeout_s", "lift_timeout_s")
         non_negative = ("min_chord_m", "approach_clearance_m", "settle_s", "push_force_n",
@@ -142,6 +145,8 @@ DESCRIPTIONS = {
                           0.005, 0.5),
     "retract_tolerance_m": ("a retreat is done within this distance of the probe start [m]",
                             0.001, 0.1),
+    "max_replan_shift_m": ("a next probe start farther than this from the last contact: "
+                           "limits reached [m]", 0.01, 0.5),
     "squeeze_force_n": ("spring force each arm squeezes with (goal default) [N]", 0.5, 40.0),
     "squeeze_speed_m_s": ("equilibrium speed while squeezing [m/s]", 0.005, 0.5),
     "max_squeeze_travel_m": ("equilibria move at most this far to squeeze [m]", 0.01, 0.5),
