@@ -18,6 +18,8 @@ grasp:
     approach_clearance_m: 0.03
     settle_s: 0.3
     push_force_n: 6.0
+    push_force_max_n: 9.0
+    max_extra_pushes: 2
     push_ramp_s: 0.5
     push_hold_s: 0.0
     push_settle_s: 0.3

@@ -18,7 +18,10 @@ approach       both equilibria move along the probe directions at `probe_speed_m
                `probe_deflection_m` (6.2.2: 2 cm)
 push           `push_count` tangential pushes (ramped up and down), alternating direction;
                both arms push at once and their tangents are opposite, so the net force on
-               the object cancels; positions recorded after the last two
+               the object cancels; positions recorded after the last two. A push that did
+               not make an end-effector slide is repeated harder, and up to
+               `max_extra_pushes` more are made while the last two positions lie closer than
+               `min_chord_m`
 (estimate)     contact = mean of the recorded positions, inward normal = from it to the
                equilibrium; theta_1 (left), theta_2 (right), epsilon: a Table 6.1 row
 retract        equilibria back toward the probe starts (compliant)
@@ -62,6 +65,8 @@ ARMS = ("left", "right")
 Z_AXIS = np.array([0.0, 0.0, 1.0])
 MOVE_TOLERANCE_M = 0.006
 MOVE_ACCEPT_M = 0.02  # after the move time-out, a start this close still does
+PUSH_SLIDE_MIN_M = 0.004  # a push that moved the end-effector less than this ...
+PUSH_GROWTH = 1.3  # ... is repeated this much harder (up to push_force_max_n)
 STALL_WINDOW_S = 0.25  # a probing end-effector is blocked when, over this window, it ...
 STALL_FRACTION = 0.3  # ... moved less than this fraction of the probe's travel
 LOST_DEBOUNCE_S = 0.1
@@ -194,6 +199,10 @@ class _ProbeArm:
     done: bool = False
     recorded: list = field(default_factory=list)
     forces: list = field(default_factory=list)
+    push_n: float = 0.0  # this arm's push magnitude now [N]
+    settled_m: np.ndarray | None = None  # where the last push left the end-effector
+    settled: list = field(default_factory=list)  # positions after each push
+    push_forces: list = field(default_factory=list)  # (push index, sensed force)
     history: deque = field(default_factory=deque)  # (t [s], end-effector along direction [m])
 
     def stalled(self, t_s: float, position_m: np.ndarray, window_s: float,
@@ -537,6 +546,11 @@ class GraspMachine:
 
     def _enter_push(self, t_s: float) -> None:
         self._push_index = 0
+        for arm in ARMS:
+            p = self._probe[arm]
+            p.push_n = self.settings.push_force_n
+            p.settled_m = self._sense[arm].endpoint_m.copy()
+            p.settled = []
         self._start_push(t_s)
 
     def _start_push(self, t_s: float) -> None:
@@ -549,8 +563,8 @@ class GraspMachine:
             except ContactEstimateError:
                 normal = self._probe[arm].direction
             tangent = np.cross(Z_AXIS, normal)
-            self._order(arm).push = Push(sign * tangent, s.push_force_n, s.push_ramp_s,
-                                         s.push_hold_s)
+            self._order(arm).push = Push(sign * tangent, self._probe[arm].push_n,
+                                         s.push_ramp_s, s.push_hold_s)
         self._push_start = t_s
 
     def _run_push(self, t_s: float, sense) -> None:
@@ -563,21 +577,34 @@ class GraspMachine:
         if busy or t_s < profile_end:
             return
         settle_end = profile_end + s.push_settle_s
-        recording = self._push_index >= s.push_count - 2
-        if recording and t_s >= settle_end - min(0.2, s.push_settle_s):
-            for arm in ARMS:
+        if t_s >= settle_end - min(0.2, s.push_settle_s):
+            for arm in ARMS:  # the force normal: the last 0.2 s of each rest
                 if sense[arm].force_n is not None:
-                    self._probe[arm].forces.append(np.asarray(sense[arm].force_n, float))
+                    self._probe[arm].push_forces.append(
+                        (self._push_index, np.asarray(sense[arm].force_n, float)))
         if t_s < settle_end:
             return
-        if recording:
-            for arm in ARMS:
-                self._probe[arm].recorded.append(sense[arm].endpoint_m.copy())
+        for arm in ARMS:
+            p = self._probe[arm]
+            x = sense[arm].endpoint_m.copy()
+            # A push that did not make the end-effector slide is repeated harder.
+            if float(np.linalg.norm(x - p.settled_m)) < PUSH_SLIDE_MIN_M:
+                p.push_n = min(s.push_force_max_n, p.push_n * PUSH_GROWTH)
+            p.settled_m = x
+            p.settled.append(x)
         self._push_index += 1
-        if self._push_index < s.push_count:
+        short = any(float(np.linalg.norm(self._probe[a].settled[-1] - self._probe[a].settled[-2]))
+                    < s.min_chord_m for a in ARMS) if self._push_index >= 2 else True
+        extra = self._push_index < s.push_count + s.max_extra_pushes
+        if self._push_index < s.push_count or (short and extra):
             self._start_push(t_s)
-        else:
-            self._estimate(t_s, sense)
+            return
+        first = self._push_index - 2  # positions after the last two pushes
+        for arm in ARMS:
+            p = self._probe[arm]
+            p.recorded = p.settled[-2:]
+            p.forces = [f for k, f in p.push_forces if k >= first]
+        self._estimate(t_s, sense)
 
     def _estimate(self, t_s: float, sense) -> None:
         s = self.settings

@@ -33,6 +33,8 @@ class GraspSettings:
     approach_clearance_m: float = 0.03  # later probes start this far outside the surface
     settle_s: float = 0.3
     push_force_n: float = 6.0  # the thesis: 7 N
+    push_force_max_n: float = 9.0  # pushes that do not make the arm slide grow up to this
+    max_extra_pushes: int = 2  # more pushes while the last two positions are too close
     push_ramp_s: float = 0.5  # up and down: about a second per push
     push_hold_s: float = 0.0
     push_settle_s: float = 0.3
@@ -80,9 +82,9 @@ class GraspSettings:
                     "squeeze_speed_m_s", "max_squeeze_travel_m", "lift_height_m", "lift_speed_m_s",
                     "release_clearance_m", "move_timeout_s", "mode_timeout_s",
                     "approach_timeout_s", "push_timeout_s", "lift_timeout_s")
-        non_negative = ("min_chord_m", "approach_clearance_m", "settle_s", "push_force_n",
-                        "push_hold_s", "push_settle_s", "sphere_radius_m", "max_extra_lift_m",
-                        "hold_s", "grasp_height_fraction")
+        non_negative = ("push_force_max_n", "min_chord_m", "approach_clearance_m", "settle_s",
+                        "push_force_n", "push_hold_s", "push_settle_s", "sphere_radius_m",
+                        "max_extra_lift_m", "hold_s", "grasp_height_fraction")
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name in positive + non_negative:
@@ -97,6 +99,10 @@ class GraspSettings:
             raise GraspSettingsError("default_center_m needs 3 finite values")
         if self.touch_deflection_m > self.probe_deflection_m:
             raise GraspSettingsError("touch_deflection_m must not exceed probe_deflection_m")
+        if self.max_extra_pushes < 0:
+            raise GraspSettingsError("max_extra_pushes must be >= 0")
+        if self.push_force_max_n < self.push_force_n:
+            raise GraspSettingsError("push_force_max_n must be >= push_force_n")
         if self.push_count < 2:
             raise GraspSettingsError("push_count must be >= 2 (positions after the last two)")
         if self.max_probes < 1:
@@ -127,6 +133,10 @@ DESCRIPTIONS = {
     "approach_clearance_m": ("later probes start this far outside the surface [m]", 0.0, 0.2),
     "settle_s": ("rest time before probing, pushing and lifting [s]", 0.0, 5.0),
     "push_force_n": ("tangential push magnitude (thesis: 7 N) [N]", 0.0, 20.0),
+    "push_force_max_n": ("pushes that do not make the end-effector slide grow up to this [N]",
+                         0.0, 20.0),
+    "max_extra_pushes": ("more pushes while the last two positions are closer than "
+                         "min_chord_m", 0, 10),
     "push_ramp_s": ("tangential push ramp up, and down, time [s]", 0.05, 5.0),
     "push_hold_s": ("tangential push hold time at full force [s]", 0.0, 5.0),
     "push_settle_s": ("rest after each push before recording [s]", 0.0, 5.0),
