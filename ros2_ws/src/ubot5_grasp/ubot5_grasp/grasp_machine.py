@@ -18,7 +18,10 @@ approach       both equilibria move along the probe directions at `probe_speed_m
                `probe_deflection_m` (6.2.2: 2 cm)
 push           `push_count` tangential pushes (ramped up and down), alternating direction;
                both arms push at once and their tangents are opposite, so the net force on
-               the object cancels; positions recorded after the last two
+               the object cancels; positions recorded after the last two. A push that did
+               not make an end-effector slide is repeated harder, and up to
+               `max_extra_pushes` more are made while the last two positions lie closer than
+               `min_chord_m`
 (estimate)     contact = mean of the recorded positions, inward normal = from it to the
                equilibrium; theta_1 (left), theta_2 (right), epsilon: a Table 6.1 row
 retract        equilibria back toward the probe starts (compliant)
@@ -40,6 +43,7 @@ Outcome reasons: "" (success), "no contact found", "object lost", "limits reache
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -60,6 +64,11 @@ from ubot5_grasp.wrench_residual import (
 ARMS = ("left", "right")
 Z_AXIS = np.array([0.0, 0.0, 1.0])
 MOVE_TOLERANCE_M = 0.006
+MOVE_ACCEPT_M = 0.02  # after the move time-out, a start this close still does
+PUSH_SLIDE_MIN_M = 0.004  # a push that moved the end-effector less than this ...
+PUSH_GROWTH = 1.3  # ... is repeated this much harder (up to push_force_max_n)
+STALL_WINDOW_S = 0.25  # a probing end-effector is blocked when, over this window, it ...
+STALL_FRACTION = 0.3  # ... moved less than this fraction of the probe's travel
 LOST_DEBOUNCE_S = 0.1
 
 REASON_NO_CONTACT = "no contact found"
@@ -190,6 +199,21 @@ class _ProbeArm:
     done: bool = False
     recorded: list = field(default_factory=list)
     forces: list = field(default_factory=list)
+    push_n: float = 0.0  # this arm's push magnitude now [N]
+    settled_m: np.ndarray | None = None  # where the last push left the end-effector
+    settled: list = field(default_factory=list)  # positions after each push
+    push_forces: list = field(default_factory=list)  # (push index, sensed force)
+    history: deque = field(default_factory=deque)  # (t [s], end-effector along direction [m])
+
+    def stalled(self, t_s: float, position_m: np.ndarray, window_s: float,
+                max_progress_m: float) -> bool:
+        """Whether the end-effector has moved less than `max_progress_m` along the probe
+        direction over the last `window_s` (it is blocked, not lagging behind)."""
+        self.history.append((t_s, float(position_m @ self.direction)))
+        while len(self.history) > 1 and self.history[1][0] <= t_s - window_s:
+            self.history.popleft()
+        t0, s0 = self.history[0]
+        return t_s - t0 >= 0.8 * window_s and self.history[-1][1] - s0 < max_progress_m
 
 
 def _deg360(theta_rad: float) -> float:
@@ -438,12 +462,18 @@ class GraspMachine:
             if t_s - self._settle_start >= self.settings.settle_s:
                 self._enter("enter_compliant", t_s)
         elif self._elapsed(t_s) > self.settings.move_timeout_s:
-            self._fail(t_s, REASON_LIMITS, "probe start not reached within "
-                       f"{self.settings.move_timeout_s:g} s (off by {max(errors):.3f} m)")
+            if max(errors) <= MOVE_ACCEPT_M:  # friction holds it a little off: close enough
+                self._enter("enter_compliant", t_s)
+            else:
+                self._fail(t_s, REASON_LIMITS, "probe start not reached within "
+                           f"{self.settings.move_timeout_s:g} s (off by {max(errors):.3f} m)")
 
     def _enter_enter_compliant(self, t_s: float) -> None:
         for arm in ARMS:
             self._order(arm).tare = True
+            # The equilibrium starts where the arm is; without a target of its own it would
+            # head for the last one (the previous probe's retreat).
+            self._order(arm).equilibrium_target_m = self._probe[arm].start_m.copy()
         self._set_mode("compliant")
 
     def _run_enter_compliant(self, t_s: float, sense) -> None:
@@ -471,17 +501,29 @@ class GraspMachine:
         s = self.settings
         dt = max(0.0, t_s - self._last_t)
         self._last_t = t_s
+        # While a controller holds an arm (stale inputs) the probe waits.
+        running = all(sense[a].mode == "compliant" and sense[a].inputs_fresh for a in ARMS)
         both_touched = all(self._probe[a].touched for a in ARMS)
+        window = STALL_WINDOW_S
         for arm in ARMS:
             p = self._probe[arm]
+            if not running:
+                p.history.clear()
+                continue
             deflection = self._probe_deflection(arm, sense)
-            if not p.touched and deflection >= s.touch_deflection_m:
+            # A contact: the deflection passes the threshold and the end-effector has stopped
+            # (friction makes a free arm lag its moving equilibrium by several mm too).
+            stalled = p.stalled(t_s, sense[arm].endpoint_m, window,
+                                STALL_FRACTION * s.probe_speed_m_s * window)
+            if not p.touched and deflection >= s.touch_deflection_m and stalled:
                 p.touched = True
-            if deflection >= s.probe_deflection_m:
+            if p.touched and deflection >= s.probe_deflection_m and stalled:
                 p.done = True
             waiting = p.touched and not both_touched
             if not p.done and not waiting:
                 p.travel_m += s.probe_speed_m_s * dt
+        for arm in ARMS:
+            p = self._probe[arm]
             self._order(arm).equilibrium_target_m = p.origin_m + p.travel_m * p.direction
         gap = float(np.linalg.norm(sense["left"].endpoint_m - sense["right"].endpoint_m))
         untouched = [a for a in ARMS if not self._probe[a].touched]
@@ -504,6 +546,11 @@ class GraspMachine:
 
     def _enter_push(self, t_s: float) -> None:
         self._push_index = 0
+        for arm in ARMS:
+            p = self._probe[arm]
+            p.push_n = self.settings.push_force_n
+            p.settled_m = self._sense[arm].endpoint_m.copy()
+            p.settled = []
         self._start_push(t_s)
 
     def _start_push(self, t_s: float) -> None:
@@ -516,15 +563,12 @@ class GraspMachine:
             except ContactEstimateError:
                 normal = self._probe[arm].direction
             tangent = np.cross(Z_AXIS, normal)
-            self._order(arm).push = Push(sign * tangent, s.push_force_n, s.push_ramp_s,
-                                         s.push_hold_s)
+            self._order(arm).push = Push(sign * tangent, self._probe[arm].push_n,
+                                         s.push_ramp_s, s.push_hold_s)
         self._push_start = t_s
-        self._push_seen_active = False
 
     def _run_push(self, t_s: float, sense) -> None:
         s = self.settings
-        if any(sense[a].profile_active for a in ARMS):
-            self._push_seen_active = True
         profile_end = self._push_start + 2 * s.push_ramp_s + s.push_hold_s
         busy = any(sense[a].profile_active for a in ARMS)
         if t_s > profile_end + s.push_timeout_s:
@@ -533,21 +577,34 @@ class GraspMachine:
         if busy or t_s < profile_end:
             return
         settle_end = profile_end + s.push_settle_s
-        recording = self._push_index >= s.push_count - 2
-        if recording and t_s >= settle_end - min(0.2, s.push_settle_s):
-            for arm in ARMS:
+        if t_s >= settle_end - min(0.2, s.push_settle_s):
+            for arm in ARMS:  # the force normal: the last 0.2 s of each rest
                 if sense[arm].force_n is not None:
-                    self._probe[arm].forces.append(np.asarray(sense[arm].force_n, float))
+                    self._probe[arm].push_forces.append(
+                        (self._push_index, np.asarray(sense[arm].force_n, float)))
         if t_s < settle_end:
             return
-        if recording:
-            for arm in ARMS:
-                self._probe[arm].recorded.append(sense[arm].endpoint_m.copy())
+        for arm in ARMS:
+            p = self._probe[arm]
+            x = sense[arm].endpoint_m.copy()
+            # A push that did not make the end-effector slide is repeated harder.
+            if float(np.linalg.norm(x - p.settled_m)) < PUSH_SLIDE_MIN_M:
+                p.push_n = min(s.push_force_max_n, p.push_n * PUSH_GROWTH)
+            p.settled_m = x
+            p.settled.append(x)
         self._push_index += 1
-        if self._push_index < s.push_count:
+        short = any(float(np.linalg.norm(self._probe[a].settled[-1] - self._probe[a].settled[-2]))
+                    < s.min_chord_m for a in ARMS) if self._push_index >= 2 else True
+        extra = self._push_index < s.push_count + s.max_extra_pushes
+        if self._push_index < s.push_count or (short and extra):
             self._start_push(t_s)
-        else:
-            self._estimate(t_s, sense)
+            return
+        first = self._push_index - 2  # positions after the last two pushes
+        for arm in ARMS:
+            p = self._probe[arm]
+            p.recorded = p.settled[-2:]
+            p.forces = [f for k, f in p.push_forces if k >= first]
+        self._estimate(t_s, sense)
 
     def _estimate(self, t_s: float, sense) -> None:
         s = self.settings
@@ -604,26 +661,38 @@ class GraspMachine:
                     <= s.retract_tolerance_m for a in ARMS)
         if close or (glides_done and self._elapsed(t_s) > s.move_timeout_s):
             self._glides = {}
-            self._plan_next_probe()
-            self._enter("move_to_start", t_s)
+            problem = self._plan_next_probe()
+            if problem:
+                self._fail(t_s, REASON_LIMITS, problem)
+            else:
+                self._enter("move_to_start", t_s)
 
-    def _plan_next_probe(self) -> None:
+    def _plan_next_probe(self) -> str:
         """New starts: the pseudo-inverse step in (theta_1, theta_2) on the fitted circle,
-        probing along the last inward normals so that the equilibrium ends on the new ray."""
+        probing along the last inward normals so that the equilibrium ends on the new ray.
+        Returns what is wrong when the step makes no sense ("" when it does)."""
         s = self.settings
         estimates, normals, thetas, fit = self._last_estimates
         step = residual_step_rad(thetas[0], thetas[1], s.step_gain, s.max_step_rad)
         depth = s.probe_deflection_m
+        planned = {}
         for k, arm in enumerate(ARMS):
             theta = thetas[k] + step[k]
             ray = np.array([math.cos(theta), math.sin(theta)])
             final_xy = fit.center_xy_m + (fit.radius_m - depth) * ray
             direction = normals[k]
             start_xy = final_xy - (depth + s.approach_clearance_m) * direction[:2]
-            self._probe[arm] = _ProbeArm(np.array([start_xy[0], start_xy[1], self._grasp_z]),
-                                         direction.copy())
+            shift = float(np.linalg.norm(start_xy - estimates[k].end_effector_m[:2]))
+            if shift > s.max_replan_shift_m:
+                return (f"implausible contacts: the {arm} arm's next probe would start "
+                        f"{shift:.2f} m from its last contact (circle radius "
+                        f"{fit.radius_m:.2f} m)")
+            planned[arm] = _ProbeArm(np.array([start_xy[0], start_xy[1], self._grasp_z]),
+                                     direction.copy())
+        self._probe.update(planned)
         self._travel_limit = min(s.max_probe_travel_m,
                                  2 * (s.approach_clearance_m + depth) + 0.05)
+        return ""
 
     # -- squeeze, lift, hold -----------------------------------------------------------------
     def _enter_squeeze(self, t_s: float) -> None:
@@ -744,6 +813,8 @@ class GraspMachine:
 
     def _enter_release(self, t_s: float) -> None:
         self._glides = {}
+        for arm in ARMS:  # hold the equilibria where they are until the release moves them
+            self._order(arm).equilibrium_target_m = self._sense[arm].equilibrium_m.copy()
         self._set_mode("compliant")
         self._release_ready = False
 
