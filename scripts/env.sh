@@ -41,4 +41,7 @@ fi
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export PYTHONUNBUFFERED=1
+# The nodes' matrices are small: a threaded BLAS only adds thread start-up and, on a loaded
+# 2-core machine, made small solves 10-100x slower (seen in the planner and balance work).
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
 unset _ubot5_root _ubot5_venv _ubot5_p
