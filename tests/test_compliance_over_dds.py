@@ -25,11 +25,11 @@ TOLERANCE = 0.3
 
 @pytest.fixture(scope="module")
 def sim(probe):
-    """The simulator at half real time: on a loaded machine a full-speed simulator runs on
+    """The simulator at a quarter of real time: on a loaded machine a full-speed simulator runs on
     while the controller's process waits for the CPU (its current commands then time out
-    into position holds); at 0.5 it has the slack to stay in step."""
+    into position holds); at 0.25 it has the slack to stay in step (0.5 failed 3 runs in 8)."""
     proc = NodeProcess(ROOT / "scripts" / "sim.sh", "-p", "seed:=0", "-p",
-                       "real_time_factor:=0.5", log_name="compliance_sim")
+                       "real_time_factor:=0.25", log_name="compliance_sim")
     probe.subscribe(JointState, "/joint_states")
     try:
         probe.wait_for("/joint_states", count=10, timeout_s=30.0)
@@ -93,12 +93,29 @@ def _bumper_posture() -> dict:
     return dict(zip(right["joint_names"], right["positions_rad"]))
 
 
+def _reach_posture(probe, pub, posture: dict, tolerance_rad: float = 0.05,
+                   wall_timeout_s: float = 60.0) -> None:
+    """Command `posture` until the encoders show it: a command published before discovery
+    has matched the simulator's subscription is lost, and the arm would stay where it was."""
+    command = JointState(name=list(posture), position=list(posture.values()))
+    deadline = time.monotonic() + wall_timeout_s
+    while time.monotonic() < deadline:
+        pub.publish(command)
+        time.sleep(0.1)
+        joints = probe.messages("/joint_states")[-1]
+        error = max(abs(joints.position[list(joints.name).index(n)] - q)
+                    for n, q in posture.items())
+        if error < tolerance_rad:
+            return
+    raise AssertionError(f"the arm did not reach the bumper posture within {wall_timeout_s} s "
+                         f"(error {error:.3f} rad)")
+
+
 def test_fixture_force_deflects_compliant_arm_by_f_over_k(sim, probe, controller):
     posture = _bumper_posture()
     pub = probe.publisher(JointState, "/joint_position_commands")
-    time.sleep(0.3)
-    pub.publish(JointState(name=list(posture), position=list(posture.values())))
-    _settled_state(probe, 1.0)
+    _reach_posture(probe, pub, posture)
+    _settled_state(probe, 0.5)
     answer = probe.call(SetControlMode, "/right_arm/set_control_mode",
                         SetControlMode.Request(mode="compliant"))
     assert answer.success, answer.message
