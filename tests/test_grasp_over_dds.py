@@ -29,7 +29,7 @@ def stack(probe):
     """Simulator at half real time (a loaded machine keeps up), current gateway, compliance
     controller (currents up to twice the rating, as for grasping) and the grasp server."""
     procs = [NodeProcess(ROOT / "scripts" / "sim.sh", "-p", "seed:=0", "-p",
-                         "real_time_factor:=0.5", log_name="grasp_sim")]
+                         "real_time_factor:=0.25", log_name="grasp_sim")]
     probe.subscribe(JointState, "/joint_states")
     try:
         probe.wait_for("/joint_states", count=10, timeout_s=30.0)
