@@ -10,6 +10,8 @@ every joint_states, motor_currents and right_arm/wrench message. latency = wrenc
 the later of the two inputs' receive times with the same stamp: the node's processing plus
 one DDS hop (the probe's own delivery delay is common to both and cancels to first order).
 dropped: input pairs (stamps seen on both inputs) in the measuring window without a wrench.
+The node's own counts (wrenches published, inputs rejected or left unpaired) come from its
+statistics log line.
 """
 
 from __future__ import annotations
@@ -63,7 +65,7 @@ class _Recorder:
         import rclpy
         from geometry_msgs.msg import WrenchStamped
         from rclpy.node import Node
-        from rclpy.qos import qos_profile_sensor_data
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
 
         self.context = rclpy.Context()
@@ -75,11 +77,14 @@ class _Recorder:
         self.executor.add_node(self.node)
         self.recording = False
         self.received = {"js": {}, "mc": {}, "wr": {}}
+        # best effort as the streams are, but a deep queue: a probe stalled for a few ms must
+        # not overwrite samples in its own reader and count them as the estimator's drops
+        probe_qos = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+                               reliability=ReliabilityPolicy.BEST_EFFORT)
         for key, msg_type, topic in (("js", JointState, "/joint_states"),
                                      ("mc", JointState, "/motor_currents"),
                                      ("wr", WrenchStamped, "/right_arm/wrench")):
-            self.node.create_subscription(msg_type, topic, self._callback(key),
-                                          qos_profile_sensor_data)
+            self.node.create_subscription(msg_type, topic, self._callback(key), probe_qos)
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
@@ -173,6 +178,8 @@ def _dds_run(rate_hz: float, seconds: float, options: ExperimentOptions,
             "stale_warnings": node.output().count("stale input"),
             "node_processing_ms_p50": _last_stat(node.output(), "p50"),
             "node_processing_ms_p99": _last_stat(node.output(), "p99"),
+            "node_rejected": _last_total(node.output(), "rejected"),
+            "node_unpaired": _last_total(node.output(), "unpaired inputs"),
         }
     finally:
         if recorder is not None:
@@ -189,6 +196,13 @@ def _last_stat(log: str, which: str) -> float:
     return float(found[-1]) if found else float("nan")
 
 
+def _last_total(log: str, which: str) -> int:
+    import re
+
+    found = re.findall(rf"totals: .*?(\d+) {which}", log)
+    return int(found[-1]) if found else -1
+
+
 def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     options.plots_dir.mkdir(parents=True, exist_ok=True)
     seconds = 10.0 if options.quick else 60.0
@@ -196,14 +210,24 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     parser.add_argument("--realtime", action="store_true",
                         help="also run simulator, estimator and probe under SCHED_FIFO "
                              "(chrt -f 50), as a robot's control computer would")
+    parser.add_argument("--cases", default="500,1000,single",
+                        help="comma-separated DDS cases: 500, 1000, single (500 Hz with the "
+                             "SingleThreadedExecutor); --realtime adds 500_rt, 1000_rt")
     extra = parser.parse_args(list(options.extra))
+    wanted = set(extra.cases.split(","))
+    if extra.realtime:
+        wanted |= {"500_rt", "1000_rt"}
     moving_us, static_us = _core_update_us(2000 if options.quick else 20000)
     progress.log(f"core update: {moving_us:.1f} us (moving), {static_us:.1f} us (static)")
-    cases = [("500 Hz", "", 500.0, "events", False), ("1 kHz", "_1khz", 1000.0, "events", False),
-             ("500 Hz, SingleThreadedExecutor", "_single", 500.0, "single", False)]
-    if extra.realtime:
-        cases += [("500 Hz, SCHED_FIFO", "_rt", 500.0, "events", True),
-                  ("1 kHz, SCHED_FIFO", "_1khz_rt", 1000.0, "events", True)]
+    all_cases = {"500": ("500 Hz", "", 500.0, "events", False),
+                 "1000": ("1 kHz", "_1khz", 1000.0, "events", False),
+                 "single": ("500 Hz, SingleThreadedExecutor", "_single", 500.0, "single", False),
+                 "500_rt": ("500 Hz, SCHED_FIFO", "_rt", 500.0, "events", True),
+                 "1000_rt": ("1 kHz, SCHED_FIFO", "_1khz_rt", 1000.0, "events", True)}
+    unknown = wanted - set(all_cases)
+    if unknown:
+        raise ValueError(f"unknown --cases {sorted(unknown)}; known: {sorted(all_cases)}")
+    cases = [c for key, c in all_cases.items() if key in wanted]
     metrics = {"update_us_median": moving_us, "update_us_median_static": static_us,
                "duration_s": seconds, "load_average_1min_at_start": os.getloadavg()[0]}
     results = []
@@ -221,8 +245,9 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         rows.append((f"{label}: node's own processing p50 / p99 [ms]",
                      f"{r['node_processing_ms_p50']:.3f} / {r['node_processing_ms_p99']:.3f}",
                      "-"))
-        rows.append((f"{label}: wrench rate [Hz], dropped / pairs",
-                     f"{r['rate_hz']:.1f}, {r['dropped']} / {r['pairs']}", "-"))
+        rows.append((f"{label}: wrench rate [Hz], dropped / pairs; node rejected, unpaired",
+                     f"{r['rate_hz']:.1f}, {r['dropped']} / {r['pairs']}; "
+                     f"{r['node_rejected']}, {r['node_unpaired']}", "-"))
     notes = ["latency = wrench receive - later input receive (same stamp), in one probe "
              "process: node processing + one DDS hop; sim at real_time_factor 1; estimator "
              "with rclpy's EventsExecutor unless the case says otherwise.",

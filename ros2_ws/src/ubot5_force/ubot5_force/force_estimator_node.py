@@ -338,18 +338,19 @@ class ForceEstimatorNode(Node):
                 f"(t = {stamp_s:.3f} s); a tare_state from the driver replaces it")
         stamp = joints.header.stamp
         force, filtered = est.force_n, est.force_filtered_n
-        for k in range(2):
-            if not est.valid[k]:
-                continue
-            raw, filt = self._wrench[k], self._wrench_f[k]
-            raw.header.stamp = filt.header.stamp = stamp
+        arms = [k for k in range(2) if est.valid[k]]
+        for k in arms:  # the raw wrenches first: they are the latency-critical stream
+            raw = self._wrench[k]
+            raw.header.stamp = stamp
             f = raw.wrench.force
             f.x, f.y, f.z = force[k].tolist()
+            self._pubs[k][0].publish(raw)
+        for k in arms:
+            filt = self._wrench_f[k]
+            filt.header.stamp = stamp
             f = filt.wrench.force
             f.x, f.y, f.z = filtered[k].tolist()
-            pub_raw, pub_filt = self._pubs[k]
-            pub_raw.publish(raw)
-            pub_filt.publish(filt)
+            self._pubs[k][1].publish(filt)
             event = self.detector.update(ARMS[k], stamp_s, filtered[k],
                                          est.end_effector_base_m[k])
             if event is not None:
