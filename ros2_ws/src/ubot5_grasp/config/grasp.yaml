@@ -18,8 +18,8 @@ grasp:
     approach_clearance_m: 0.03
     settle_s: 0.3
     push_force_n: 6.0
-    push_force_max_n: 9.0
-    max_extra_pushes: 2
+    push_force_max_n: 7.5
+    max_extra_pushes: 1
     push_ramp_s: 0.5
     push_hold_s: 0.0
     push_settle_s: 0.3
@@ -29,7 +29,7 @@ grasp:
     sphere_radius_m: 0.04
     residual_threshold: 0.006
     max_probes: 8
-    step_gain: 1.6
+    step_gain: 1.2
     max_step_rad: 0.436332
     retract_speed_m_s: 0.08
     retract_tolerance_m: 0.015

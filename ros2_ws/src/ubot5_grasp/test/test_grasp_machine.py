@@ -185,9 +185,9 @@ def test_probing_converges_then_squeezes_lifts_and_holds(offset, mu):
         assert r.epsilon == pytest.approx(epsilon(*np.radians(r.theta_deg)))
         assert max(true_theta_error_deg(plant, r)) < 3.0
     assert outcome.lifted_height_m >= 0.07 - 1e-6
-    # 3 pushes per probe and arm, up to 2 more while the recorded positions are too close
+    # 3 pushes per probe and arm, up to 1 more while the recorded positions are too close
     # (always so without friction: the arm springs back to the same point).
-    assert 3 * 2 * outcome.probes_used <= plant.pushes <= 5 * 2 * outcome.probes_used
+    assert 3 * 2 * outcome.probes_used <= plant.pushes <= 4 * 2 * outcome.probes_used
     # Squeezed: each spring pushes inward with the squeeze force.
     for arm in ARMS:
         a = plant.arms[arm]

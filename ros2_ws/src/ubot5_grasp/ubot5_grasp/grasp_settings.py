@@ -33,8 +33,8 @@ class GraspSettings:
     approach_clearance_m: float = 0.03  # later probes start this far outside the surface
     settle_s: float = 0.3
     push_force_n: float = 6.0  # the thesis: 7 N
-    push_force_max_n: float = 9.0  # pushes that do not make the arm slide grow up to this
-    max_extra_pushes: int = 2  # more pushes while the last two positions are too close
+    push_force_max_n: float = 7.5  # pushes that do not make the arm slide grow up to this
+    max_extra_pushes: int = 1  # more pushes while the last two positions are too close
     push_ramp_s: float = 0.5  # up and down: about a second per push
     push_hold_s: float = 0.0
     push_settle_s: float = 0.3
@@ -48,7 +48,7 @@ class GraspSettings:
     # Grasp controller (6.1).
     residual_threshold: float = 0.006
     max_probes: int = 8
-    step_gain: float = 1.6  # d eps = -step_gain * eps
+    step_gain: float = 1.2  # d eps = -step_gain * eps
     max_step_rad: float = math.radians(25.0)
     retract_speed_m_s: float = 0.08
     retract_tolerance_m: float = 0.015
