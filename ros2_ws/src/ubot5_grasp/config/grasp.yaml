@@ -34,7 +34,7 @@ grasp:
     retract_speed_m_s: 0.08
     retract_tolerance_m: 0.015
     max_replan_shift_m: 0.12
-    squeeze_force_n: 16.0
+    squeeze_force_n: 18.0
     squeeze_speed_m_s: 0.06
     max_squeeze_travel_m: 0.15
     lift_height_m: 0.07

@@ -191,7 +191,7 @@ def test_probing_converges_then_squeezes_lifts_and_holds(offset, mu):
     # Squeezed: each spring pushes inward with the squeeze force.
     for arm in ARMS:
         a = plant.arms[arm]
-        assert np.linalg.norm(K * (a["e"] - a["x"])[:2]) >= 16.0 - 0.2
+        assert np.linalg.norm(K * (a["e"] - a["x"])[:2]) >= GraspSettings().squeeze_force_n - 0.2
 
 
 def test_a_free_arm_lagging_its_equilibrium_is_not_a_contact():

@@ -56,7 +56,7 @@ class GraspSettings:
     # the contact estimates do not describe a convex object: "limits reached".
     max_replan_shift_m: float = 0.12
     # Squeeze, lift, hold.
-    squeeze_force_n: float = 16.0
+    squeeze_force_n: float = 18.0
     squeeze_speed_m_s: float = 0.06
     max_squeeze_travel_m: float = 0.15
     lift_height_m: float = 0.07
