@@ -67,7 +67,6 @@ MOVE_TOLERANCE_M = 0.006
 MOVE_ACCEPT_M = 0.02  # after the move time-out, a start this close still does
 PUSH_SLIDE_MIN_M = 0.004  # a push that moved the end-effector less than this ...
 PUSH_GROWTH = 1.3  # ... is repeated this much harder (up to push_force_max_n)
-CHASE_M = 0.02  # after touching, the equilibrium goes at most this much past the deflection
 STALL_WINDOW_S = 0.25  # a probing end-effector is blocked when, over this window, it ...
 STALL_FRACTION = 0.3  # ... moved less than this fraction of the probe's travel
 LOST_DEBOUNCE_S = 0.1
@@ -197,7 +196,6 @@ class _ProbeArm:
     origin_m: np.ndarray | None = None  # equilibrium when the approach began
     travel_m: float = 0.0
     touched: bool = False
-    touch_travel_m: float = 0.0  # probe travel when it touched
     done: bool = False
     recorded: list = field(default_factory=list)
     forces: list = field(default_factory=list)
@@ -519,11 +517,7 @@ class GraspMachine:
                                 STALL_FRACTION * s.probe_speed_m_s * window)
             if not p.touched and deflection >= s.touch_deflection_m and stalled:
                 p.touched = True
-                p.touch_travel_m = p.travel_m
             if p.touched and deflection >= s.probe_deflection_m and stalled:
-                p.done = True
-            # An object sliding away keeps the end-effector moving: do not chase it.
-            if p.touched and p.travel_m - p.touch_travel_m > s.probe_deflection_m + CHASE_M:
                 p.done = True
             waiting = p.touched and not both_touched
             if not p.done and not waiting:
