@@ -9,7 +9,6 @@ read by `_Truth`, for scoring only. Physics 2 kHz, controllers 500 Hz, grasp mac
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -61,11 +60,6 @@ class _Truth:
 
     def bucket_position_m(self) -> np.ndarray:
         return self._sim.world.object_pose(self.bucket_name)[0]
-
-    def base_position_m(self) -> np.ndarray:
-        """World position of the base_link frame [m] (the stand holds it level, unrotated;
-        PyBullet's base pose is the base's centre of mass, 0.17 m higher)."""
-        return np.array([0.0, 0.0, self._sim.world.base_height_m])
 
     def end_effector_m(self, arm: str) -> np.ndarray:
         return self._sim.world.link_pose(f"{arm}_end_effector")[0]
@@ -254,9 +248,3 @@ def run_trial(seed: int, spec: BucketSpec, settings=None, compliance_config=None
         return log
     finally:
         sim.close()
-
-
-def angle_deg(a, b) -> float:
-    a, b = np.asarray(a, float)[:2], np.asarray(b, float)[:2]
-    c = float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)))
-    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
