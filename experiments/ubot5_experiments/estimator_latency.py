@@ -163,7 +163,14 @@ def _dds_run(rate_hz: float, seconds: float, options: ExperimentOptions,
         # the window's edges: drop the last 50 ms of pairs (their wrench may be in flight)
         pairs = [s for s in pairs if s <= pairs[-1] - 50_000_000] if pairs else []
         latencies = [(wr[s] - max(js[s], mc[s])) * 1000.0 for s in pairs if s in wr]
-        dropped = sum(1 for s in pairs if s not in wr)
+        missing = [i for i, s in enumerate(pairs) if s not in wr]
+        dropped = len(missing)
+        drop_bursts = [1] if missing else []  # lengths of runs of consecutive missing pairs
+        for a, b in zip(missing, missing[1:]):
+            if b == a + 1:
+                drop_bursts[-1] += 1
+            else:
+                drop_bursts.append(1)
         stamps = sorted(wr)
         span_s = (stamps[-1] - stamps[0]) * 1e-9 if len(stamps) > 1 else float("nan")
         wall = (max(wr.values()) - min(wr.values())) if len(wr) > 1 else float("nan")
@@ -175,6 +182,7 @@ def _dds_run(rate_hz: float, seconds: float, options: ExperimentOptions,
             "rate_hz_sim_time": (len(stamps) - 1) / span_s if len(stamps) > 1 else 0.0,
             "dropped": int(dropped),
             "pairs": len(pairs),
+            "drop_bursts": drop_bursts,
             "stale_warnings": node.output().count("stale input"),
             "node_processing_ms_p50": _last_stat(node.output(), "p50"),
             "node_processing_ms_p99": _last_stat(node.output(), "p99"),

@@ -14,6 +14,7 @@ force_estimator_node:
     contact_min_interval_s: 0.5  # at most one event per arm this often [s]
     end_effector_radius_m: 0.04  # rubber sphere radius [m]
     max_input_age_s: 0.05        # older inputs never produce a wrench [s]
+    input_queue_depth: 25        # samples kept per input topic while busy (best effort)
     age_reference: inputs        # inputs | clock (clock: use with use_sim_time true)
     gains_file: ""               # "" = ubot5_driver's config/joint_torque_gains.yaml if installed
     stats_period_s: 10.0         # log processing-time statistics this often [s]; 0 = never

@@ -137,10 +137,11 @@ class ForceEstimatorNode(Node):
                 self.create_publisher(WrenchStamped, f"{arm}_arm/wrench_filtered",
                                       qos_profile_sensor_data)))
         self._event_pub = self.create_publisher(ContactEvent, "contact_events", EVENT_QOS)
-        self.create_subscription(JointState, "joint_states", self._on_joint_states,
-                                 qos_profile_sensor_data)
+        input_qos = QoSProfile(depth=p["input_queue_depth"],
+                               reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.create_subscription(JointState, "joint_states", self._on_joint_states, input_qos)
         self.create_subscription(JointState, "motor_currents", self._on_motor_currents,
-                                 qos_profile_sensor_data)
+                                 input_qos)
         self._latest_joint_state: JointState | None = None
         self._static_pubs = {}
         for arm in ARMS:
@@ -199,6 +200,11 @@ class ForceEstimatorNode(Node):
                                              0.0, 0.5),
             "max_input_age_s": declare("max_input_age_s", 0.05,
                                        "older inputs never produce a wrench [s]", 0.0, 10.0),
+            "input_queue_depth": declare(
+                "input_queue_depth", 25,
+                "samples kept per input topic while the node is busy (best effort; 25 = "
+                "max_input_age_s at 500 Hz): a short stall delays wrenches instead of "
+                "losing them", 1, 1000),
             "age_reference": declare("age_reference", "inputs",
                                      "inputs: age vs the newest input and the pairing wait; "
                                      "clock: node clock - stamp (use_sim_time with the sim)"),
