@@ -27,19 +27,15 @@ import functools
 import json
 import math
 import queue
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import rclpy
 from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import Point, PointStamped, PoseArray, WrenchStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from nav_msgs.msg import Path as PathMsg
 from rclpy.action import ActionClient
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -49,6 +45,7 @@ from ubot5_interfaces.action import Grasp
 from ubot5_interfaces.msg import ComplianceState, NavigatorStatus, TareState
 from ubot5_interfaces.srv import ConfigureGrid, SetGoals, SetStart
 from ubot5_node_support.log_throttle import KeyedThrottle
+from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import ParameterRangeError, declare_described
 
 from ubot5_console import commands as cmd
@@ -525,29 +522,8 @@ class ConsoleNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = ConsoleNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (ParameterValueError, ParameterRangeError) as exc:
-        print(f"console_node: cannot start: {exc}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except _rclpy.RCLError:
-        if rclpy.ok():
-            raise
-        # Ctrl-C shut the context down while the executor was building its wait set.
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)
+    run_node("console_node", ConsoleNode,
+             startup_errors=(ParameterValueError, ParameterRangeError), args=args)
 
 
 if __name__ == "__main__":

@@ -28,12 +28,9 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import sys
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Twist
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
@@ -41,6 +38,7 @@ from std_srvs.srv import Trigger
 from ubot5_description.actuators import load_actuator_table
 from ubot5_interfaces.msg import BalanceState
 from ubot5_node_support.log_throttle import KeyedThrottle
+from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import ParameterRangeError, declare_described
 
 from ubot5_driver.balance_controller import (
@@ -290,25 +288,9 @@ class BalanceNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = BalanceNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (ParameterRangeError, BalanceControllerError, BalanceModelError) as exc:
-        print(f"balance_node: invalid parameter: {exc}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)
+    run_node("balance_node", BalanceNode,
+             startup_errors=(ParameterRangeError, BalanceControllerError, BalanceModelError),
+             args=args)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,6 @@ from __future__ import annotations
 import functools
 import math
 import re
-import sys
 import threading
 import time
 from pathlib import Path
@@ -33,7 +32,7 @@ from geometry_msgs.msg import Point, PointStamped, Vector3
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -41,6 +40,7 @@ from ubot5_interfaces.action import ApplyForceProfile
 from ubot5_interfaces.msg import ComplianceState, ContactEvent
 from ubot5_interfaces.srv import SetControlMode
 from ubot5_node_support.log_throttle import KeyedThrottle
+from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import ParameterRangeError, declare_described
 
 from ubot5_driver.arm_compliance import (
@@ -607,25 +607,9 @@ class ComplianceControllerNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = ComplianceControllerNode()
-        executor = MultiThreadedExecutor(num_threads=4)
-        executor.add_node(node)
-        executor.spin()
-    except (ParameterRangeError, InvalidParameterTypeException) as exc:
-        print(f"compliance_controller_node: invalid parameter: {exc}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)
+    run_node("compliance_controller_node", ComplianceControllerNode,
+             make_executor=lambda node: MultiThreadedExecutor(num_threads=4),
+             startup_errors=(ParameterRangeError, InvalidParameterTypeException), args=args)
 
 
 if __name__ == "__main__":

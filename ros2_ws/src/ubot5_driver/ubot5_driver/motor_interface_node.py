@@ -25,8 +25,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-from rclpy.logging import get_logger
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -40,6 +39,7 @@ from ubot5_description.actuators import ActuatorTableError, load_actuator_table
 from ubot5_interfaces.action import ReduceStiction
 from ubot5_interfaces.msg import TareState
 from ubot5_node_support.log_throttle import KeyedThrottle
+from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import declare_described
 
 from ubot5_driver.gain_calibration import GainCalibrationError, default_gains_path, load_gains
@@ -620,23 +620,10 @@ def _floats(values) -> list[float]:
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = MotorInterfaceNode()
-        executor = MultiThreadedExecutor(num_threads=4)
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, ActuatorTableError, GainCalibrationError, MotorModelError) as exc:
-        if node is None:
-            get_logger("motor_interface_node").fatal(f"cannot start: {exc}")
-        raise SystemExit(1) from exc
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node("motor_interface_node", MotorInterfaceNode,
+             make_executor=lambda node: MultiThreadedExecutor(num_threads=4),
+             startup_errors=(ValueError, ActuatorTableError, GainCalibrationError,
+                             MotorModelError), args=args)
 
 
 if __name__ == "__main__":

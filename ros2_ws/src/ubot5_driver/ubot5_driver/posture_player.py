@@ -5,15 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import rclpy
 import yaml
 from ament_index_python.packages import get_package_share_directory
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy._rclpy_pybind11 import RCLError
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
+from ubot5_node_support.node_main import run_node
 
 from ubot5_driver.posture_sequence import (
     PostureSequence,
@@ -90,20 +88,8 @@ class PosturePlayer(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PosturePlayer()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
-        pass
-    except RCLError:
-        if rclpy.ok():
-            raise  # a real failure, not Ctrl-C shutting the context down under spin()
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """The player ends itself (SystemExit) when a non-looping sequence is done."""
+    run_node("posture_player", PosturePlayer, args=args)
 
 
 if __name__ == "__main__":

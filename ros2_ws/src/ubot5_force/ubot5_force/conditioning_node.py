@@ -208,20 +208,9 @@ def _make_node_class():
 
 
 def main(args=None):
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from ubot5_node_support.node_main import run_node
 
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = _make_node_class()()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node("conditioning_node", _make_node_class(), startup_errors=(ValueError,), args=args)
 
 
 if __name__ == "__main__":

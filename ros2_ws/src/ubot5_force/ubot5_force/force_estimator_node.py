@@ -26,21 +26,19 @@ simulator's /clock).
 from __future__ import annotations
 
 import functools
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import WrenchStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from ubot5_driver.gain_calibration import default_gains_path
 from ubot5_interfaces.msg import ContactEvent, TareState
-from ubot5_node_support.executors import freeze_startup_objects, sensor_stream_executor, spin
+from ubot5_node_support.executors import freeze_startup_objects, sensor_stream_executor
 from ubot5_node_support.log_throttle import KeyedThrottle
+from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import ParameterRangeError, declare_described
 
 from ubot5_force.arm_model import ARMS
@@ -445,26 +443,11 @@ class ForceEstimatorNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = ForceEstimatorNode()
-        executor = sensor_stream_executor(node.get_parameter("executor").value)
-        executor.add_node(node)
-        freeze_startup_objects()
-        spin(executor)
-    except (ParameterValueError, ParameterRangeError) as exc:
-        print(f"force_estimator_node: invalid parameter: {exc}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)
+    run_node("force_estimator_node", ForceEstimatorNode,
+             make_executor=lambda node: sensor_stream_executor(
+                 node.get_parameter("executor").value),
+             startup_errors=(ParameterValueError, ParameterRangeError),
+             before_spin=freeze_startup_objects, args=args)
 
 
 if __name__ == "__main__":

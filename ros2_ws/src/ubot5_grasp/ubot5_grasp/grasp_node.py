@@ -28,14 +28,14 @@ from dataclasses import fields
 import numpy as np
 import rclpy
 from geometry_msgs.msg import Point, Vector3
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 from ubot5_interfaces.action import Grasp
 from ubot5_node_support.log_throttle import KeyedThrottle
+from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import declare_described
 
 from ubot5_grasp.arm_link import ArmLink
@@ -327,27 +327,9 @@ class GraspNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = GraspNode()
-        executor = MultiThreadedExecutor(num_threads=4)
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RCLError:
-        if rclpy.ok():
-            raise  # a real failure, not Ctrl-C shutting the context down under spin()
-    except (ValueError, GraspSettingsError) as exc:
-        if node is None:
-            rclpy.logging.get_logger("grasp").fatal(f"cannot start: {exc}")
-            raise SystemExit(1) from exc
-        raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node("grasp_node", GraspNode,
+             make_executor=lambda node: MultiThreadedExecutor(num_threads=4),
+             startup_errors=(ValueError, GraspSettingsError), args=args)
 
 
 if __name__ == "__main__":

@@ -19,16 +19,14 @@ from __future__ import annotations
 
 import functools
 import math
-import sys
 import time
 from pathlib import Path as FilePath
 
-import rclpy
 import yaml
 from geometry_msgs.msg import PoseArray, Twist
 from nav_msgs.msg import Odometry, Path
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
@@ -36,6 +34,7 @@ from std_srvs.srv import Trigger
 from ubot5_interfaces.msg import ContactEvent, NavigatorStatus
 from ubot5_interfaces.srv import SetControlMode
 from ubot5_node_support.log_throttle import KeyedThrottle
+from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import ParameterRangeError, declare_described
 
 from ubot5_planner.navigator import Navigator, NavigatorConfig, NavigatorError
@@ -272,25 +271,9 @@ class NavigatorNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = NavigatorNode()
-        executor = MultiThreadedExecutor(num_threads=2)
-        executor.add_node(node)
-        executor.spin()
-    except (ParameterValueError, ParameterRangeError) as exc:
-        print(f"navigator_node: invalid parameter: {exc}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)
+    run_node("navigator_node", NavigatorNode,
+             make_executor=lambda node: MultiThreadedExecutor(num_threads=2),
+             startup_errors=(ParameterValueError, ParameterRangeError), args=args)
 
 
 if __name__ == "__main__":

@@ -22,15 +22,12 @@ from __future__ import annotations
 import bisect
 import functools
 import math
-import sys
 import time
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Point, PointStamped, Pose, PoseArray, PoseStamped
 from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
 from nav_msgs.msg import Odometry, Path
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Image
@@ -38,6 +35,7 @@ from std_srvs.srv import Trigger
 from ubot5_interfaces.msg import ContactEvent
 from ubot5_interfaces.srv import ConfigureGrid, SetGoals, SetStart
 from ubot5_node_support.log_throttle import KeyedThrottle
+from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import ParameterRangeError, declare_described
 
 from ubot5_planner.bump_obstacles import BumpError, EllipseSizing
@@ -309,25 +307,8 @@ class PlannerNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = PlannerNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (ParameterValueError, ParameterRangeError) as exc:
-        print(f"planner_node: invalid parameter: {exc}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)
+    run_node("planner_node", PlannerNode,
+             startup_errors=(ParameterValueError, ParameterRangeError), args=args)
 
 
 if __name__ == "__main__":

@@ -21,13 +21,11 @@ import threading
 from array import array
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
@@ -35,6 +33,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 from ubot5_interfaces.srv import ApplyEndpointForce, RemoveObjects, SpawnBucket, SpawnWalls
 from ubot5_node_support.log_throttle import KeyedThrottle
+from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import declare_described
 
 from ubot5_sim.maze_file import load_maze_segments
@@ -396,27 +395,11 @@ class SimNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimNode()
-        # One executor thread: a multi-threaded one costs the physics thread ~20 % in GIL
-        # contention, and the callbacks only queue commands under the lock.
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, InvalidParameterValueException, OSError) as exc:
-        if node is None:
-            rclpy.logging.get_logger("sim_node").fatal(f"cannot start: {exc}")
-            raise SystemExit(1) from exc
-        raise
-    finally:
-        if node is not None:
-            node.shutdown()
-            node.destroy_node()
-        rclpy.try_shutdown()
+    # One executor thread: a multi-threaded one costs the physics thread ~20 % in GIL
+    # contention, and the callbacks only queue commands under the lock.
+    run_node("sim_node", SimNode,
+             startup_errors=(ValueError, InvalidParameterValueException, OSError),
+             on_shutdown=lambda node: node.shutdown(), args=args)
 
 
 if __name__ == "__main__":
