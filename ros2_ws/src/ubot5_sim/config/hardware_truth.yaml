@@ -61,3 +61,18 @@ imu:
   gyro_noise_std_rad_s: [0.0015, 0.003]
   accel_bias_m_s2: [-0.04, 0.04]
   accel_noise_std_m_s2: [0.04, 0.08]
+
+# The rubber end-effectors (thesis 1.3: spherical rubber end-effectors; radius from the URDF).
+# Modelled as solid rubber balls (Hertz contact, see ubot5_sim/contact_model.py): Shore A
+# 40-60, i.e. Young's modulus 1.7-3.6 MPa by Gent's relation, nearly incompressible, a
+# coefficient of restitution of 0.6-0.8 at low speed (solid rubber balls dropped on a hard
+# floor). One ball per arm, drawn from the seed on a stream of its own. PyBullet's linear
+# contact spring is matched to the Hertz peak force of a reference impact: the arm's
+# reflected mass at the end-effector (order 1 kg) at the maze's bump speeds (0.1-0.3 m/s);
+# the damper gives the restitution for that mass.
+end_effector_rubber:
+  youngs_modulus_pa: [1.7e+6, 3.6e+6]
+  poisson_ratio: 0.5
+  restitution: [0.6, 0.8]
+  reference_mass_kg: 1.0
+  reference_speed_m_s: 0.25

@@ -16,4 +16,6 @@ sim_node:
     world_frame_id: world
     wall_thickness_m: 0.05
     wall_height_m: 0.8
+    end_effector_contact_stiffness_n_per_m: 0.0  # 0: the seed's rubber balls (~3-6e4 N/m)
+    end_effector_contact_damping_n_s_per_m: 0.0    # 0: from the rubber's restitution
     lockstep_timeout_s: 0.0      # > 0: wait for the controller's current command each sample (tests)

@@ -135,6 +135,37 @@ class PyBulletWorld:
         self.max_velocity_rad_s = np.array(max_velocity)
         self._zero_velocities = [0.0] * self.num_joints
 
+    def set_link_contact(self, link_name: str, stiffness_n_per_m: float,
+                         damping_n_s_per_m: float) -> None:
+        """A link's contacts become a spring [N/m] and damper [N s/m] (PyBullet's soft contact;
+        in series with the other body's, which is rigid for walls, buckets and the floor).
+        Friction is left as it is."""
+        if link_name not in self.link_index:
+            raise WorldError(f"no link '{link_name}'")
+        if not (math.isfinite(stiffness_n_per_m) and stiffness_n_per_m > 0
+                and math.isfinite(damping_n_s_per_m) and damping_n_s_per_m >= 0):
+            raise WorldError("contact stiffness must be finite and > 0, damping finite and >= 0")
+        self._p.changeDynamics(self.robot_id, self.link_index[link_name],
+                               contactStiffness=float(stiffness_n_per_m),
+                               contactDamping=float(damping_n_s_per_m))
+
+    def link_contact(self, link_name: str) -> tuple[float, float]:
+        """PyBullet's contact stiffness [N/m] and damping [N s/m] of a link (-1, -1: rigid)."""
+        info = self._p.getDynamicsInfo(self.robot_id, self.link_index[link_name])
+        return float(info[9]), float(info[8])
+
+    def link_friction(self, link_name: str) -> float:
+        """PyBullet's lateral friction coefficient of a link."""
+        return float(self._p.getDynamicsInfo(self.robot_id, self.link_index[link_name])[1])
+
+    def link_sphere_radius_m(self, link_name: str) -> float:
+        """Radius of a link's sphere collision shape [m]."""
+        shapes = self._p.getCollisionShapeData(self.robot_id, self.link_index[link_name])
+        spheres = [s for s in shapes if s[2] == pybullet.GEOM_SPHERE]
+        if not spheres:
+            raise WorldError(f"link '{link_name}' has no sphere collision shape")
+        return float(spheres[0][3][0])
+
     def retract_casters(self) -> None:
         """Balance mode: the casters stop touching anything (the robot balances on its wheels)."""
         if self.mode != "balance":

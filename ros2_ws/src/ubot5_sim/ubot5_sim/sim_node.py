@@ -59,7 +59,11 @@ class SimNode(Node):
         self.sim = Ubot5Simulator(SimConfig(
             physics_rate_hz=p["physics_rate_hz"], mode=p["mode"], seed=p["seed"],
             current_command_timeout_s=p["current_command_timeout_s"],
-            cmd_vel_timeout_s=p["cmd_vel_timeout_s"]))
+            cmd_vel_timeout_s=p["cmd_vel_timeout_s"],
+            end_effector_contact_stiffness_n_per_m=(
+                p["end_effector_contact_stiffness_n_per_m"] or None),
+            end_effector_contact_damping_n_s_per_m=(
+                p["end_effector_contact_damping_n_s_per_m"] or None)))
         self._params = p
         self._steps_per_publish = max(1, round(p["physics_rate_hz"] / p["publish_rate_hz"]))
         self._publishes_per_truth = max(1, round(p["publish_rate_hz"] / p["truth_rate_hz"]))
@@ -110,7 +114,10 @@ class SimNode(Node):
         self.get_logger().info(
             f"uBot-5 simulator up: mode {p['mode']}, seed {p['seed']}, physics "
             f"{p['physics_rate_hz']:.0f} Hz, publishing {p['publish_rate_hz']:.0f} Hz, "
-            f"real-time factor {p['real_time_factor']:g}; {len(self._names)} joints")
+            f"real-time factor {p['real_time_factor']:g}; {len(self._names)} joints; "
+            "end-effector contacts " + ", ".join(
+                f"{arm} {c.stiffness_n_per_m:.3g} N/m {c.damping_n_s_per_m:.3g} N s/m"
+                for arm, c in self.sim.end_effector_contact.items()))
 
     def _declare_parameters(self) -> dict:
         declare = functools.partial(declare_described, self)
@@ -148,6 +155,15 @@ class SimNode(Node):
             "wall_thickness_m": declare("wall_thickness_m", 0.05, "default wall thickness [m]",
                                         0.001, 1.0),
             "wall_height_m": declare("wall_height_m", 0.8, "default wall height [m]", 0.01, 3.0),
+            "end_effector_contact_stiffness_n_per_m": declare(
+                "end_effector_contact_stiffness_n_per_m", 0.0,
+                "contact spring of the rubber end-effectors [N/m]; 0: this robot's rubber "
+                "balls (Hertz contact matched to a linear spring, drawn from the seed)",
+                0.0, 1.0e7),
+            "end_effector_contact_damping_n_s_per_m": declare(
+                "end_effector_contact_damping_n_s_per_m", 0.0,
+                "contact damper of the rubber end-effectors [N s/m]; 0: from the rubber's "
+                "coefficient of restitution at the contact spring in effect", 0.0, 1.0e5),
             "lockstep_timeout_s": declare(
                 "lockstep_timeout_s", 0.0,
                 "0: free-running. > 0: after each sensor publication wait up to this long "

@@ -15,6 +15,12 @@ import numpy as np
 from ubot5_description.actuators import ActuatorTable, load_actuator_table
 from ubot5_description.paths import urdf_path as default_urdf_path
 
+from ubot5_sim.contact_model import (
+    LinearContact,
+    RubberBall,
+    draw_end_effector_contacts,
+    restitution_damping_n_s_per_m,
+)
 from ubot5_sim.current_sensing import CurrentSenseBank
 from ubot5_sim.friction import transmission_torques
 from ubot5_sim.hardware_truth import HardwareTruth, draw_hardware_truth, load_truth_config
@@ -52,6 +58,18 @@ class SimConfig:
     actuators_path: Path | None = None
     truth_config_path: Path | None = None
     initial_positions_rad: dict = field(default_factory=dict)
+    # The rubber end-effectors' contact spring [N/m] and damper [N s/m]; None: this robot's
+    # rubber balls (hardware truth `end_effector_rubber`, see contact_model.py).
+    end_effector_contact_stiffness_n_per_m: float | None = None
+    end_effector_contact_damping_n_s_per_m: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("end_effector_contact_stiffness_n_per_m",
+                     "end_effector_contact_damping_n_s_per_m"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0 (or None: the rubber model), "
+                                 f"got {value}")
 
 
 @dataclass
@@ -103,6 +121,7 @@ class Ubot5Simulator:
         self.imu = SimulatedImu(draw_imu_truth(self._truth_config, imu_rng),
                                 self.world.link_position_in_base(IMU_LINK), imu_rng)
         self.servo = MotorServo(self.table)
+        self._set_end_effector_contacts(seed)
         self.time_s = 0.0
         self.steps = 0
         q0 = np.zeros(len(self.joint_names))
@@ -121,6 +140,27 @@ class Ubot5Simulator:
         self.odometry.update(self._q[self._wheel_idx[0]], self._q[self._wheel_idx[1]], 0.0)
         self._update_imu(0.0)
         self.timeouts: list[str] = []
+
+    def _set_end_effector_contacts(self, seed: int) -> None:
+        radius = self.world.link_sphere_radius_m(END_EFFECTOR_LINKS["right"])
+        rubber = draw_end_effector_contacts(seed, self._truth_config, radius,
+                                            tuple(END_EFFECTOR_LINKS))
+        stiffness = self.config.end_effector_contact_stiffness_n_per_m
+        damping = self.config.end_effector_contact_damping_n_s_per_m
+        mass = float(self._truth_config["end_effector_rubber"]["reference_mass_kg"])
+        self.end_effector_rubber: dict[str, RubberBall] = {}
+        self.end_effector_contact: dict[str, LinearContact] = {}
+        for arm, (ball, contact) in rubber.items():
+            k = contact.stiffness_n_per_m if stiffness is None else stiffness
+            if damping is not None:
+                d = damping
+            elif stiffness is None:
+                d = contact.damping_n_s_per_m
+            else:
+                d = restitution_damping_n_s_per_m(k, mass, ball.restitution)
+            self.end_effector_rubber[arm] = ball
+            self.end_effector_contact[arm] = LinearContact(k, d)
+            self.world.set_link_contact(END_EFFECTOR_LINKS[arm], k, d)
 
     def reset(self, seed: int | None = None) -> None:
         """Back to the zero posture at t = 0, objects removed; optionally a new robot (seed)."""
