@@ -9,9 +9,15 @@ calibrated on), right arm in the bumper posture unless stated:
 - free-space 5 cm equilibrium steps along +-x, +-y, +-z: settling time (5 % band), steady-
   state error, no sustained oscillation; with gravity from the model and, as the thesis did,
   held at the torques sensed when compliance switched on;
-- wall impact (simulator "drive" mode): both arms in the bumper posture, 0.3 m/s into a
-  wall, stiff (position hold) and compliant; peak wall contact force from the simulator's
-  truth, unfiltered and averaged over 10 / 20 ms;
+- wall impact (simulator "drive" mode, rubber end-effector contact): both arms in the bumper
+  posture, 0.3 m/s into a wall, stiff (position hold) and compliant. The metric, fixed before
+  any run with the rubber contact: the peak of the simulator's true normal contact force
+  between the end-effectors and the wall, summed over both, at every physics step (2 kHz),
+  unfiltered (the rubber contact lasts ~10-15 ms, 20-30 physics steps, so the physics rate
+  resolves it and no sensor bandwidth is assumed); `impact_force_ratio` = compliant / stiff.
+  Also: the impulse of the first contact episode and of the first 0.1 s, the base's peak
+  deceleration, body-link contacts. The same pair again in the bumper-feasible posture of
+  least reflected mass along x (`impact_force_ratio_low_mass_posture`);
 - `max_current_ratio`: peak true motor current (simulator truth) over the continuous rating
   in compliant mode, all trials; `max_requested_current_ratio`: the same for what the spring
   law asked before the controller limited it to min(rating, thermal allowance).
@@ -36,7 +42,6 @@ STIFFNESS_DIRECTIONS = (((-1, 0, 0), 15.0), ((1, 0, 0), 15.0), ((0, -1, 0), 15.0
                         ((0, 1, 0), 15.0), ((0, 0, 1), 10.0), ((0, 0, -1), 15.0))
 STEP_DIRECTIONS = ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
 GRAVITY_SOURCES = ("model", "sensed")
-IMPACT_WINDOW_S = 0.02  # the impact metric: contact force averaged over 20 ms (50 Hz sensor)
 TARGETS = {"impact_force_ratio": 0.3, "stiffness_error_pct": 10.0, "settling_time_s": 1.0,
            "steady_state_error_m": 0.01, "max_current_ratio": 1.0}
 
@@ -66,7 +71,11 @@ def _task(args):
         return kind, params, trials.step_trial(seed, ComplianceConfig(gravity_source=gravity),
                                                direction)
     if kind == "impact":
-        return kind, params, trials.impact_trial(seed, ComplianceConfig(), params[0])
+        mode, posture = params
+        joints = trials.low_mass_bumper_posture() if posture == "low_mass" else None
+        result = trials.impact_trial(seed, ComplianceConfig(), mode, posture=joints)
+        result["posture"] = posture
+        return kind, params, result
     raise ValueError(kind)
 
 
@@ -132,13 +141,13 @@ def _impact_figure(impacts, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for r in impacts:
         tr = r["trace"]
-        sel = (tr["t_s"] >= -0.02) & (tr["t_s"] <= 0.4)
-        ax.plot(1000 * tr["t_s"][sel], tr["force_n"][sel], lw=0.8,
-                label=f"{r['mode']}: peak {r['peak_force_n']:.0f} N, 20 ms "
-                      f"{r['peak_force_20ms_n']:.0f} N")
+        sel = (tr["t_s"] >= -0.01) & (tr["t_s"] <= 0.3)
+        ax.plot(1000 * tr["t_s"][sel], tr["force_n"][sel], lw=0.9,
+                ls="-" if r["posture"] == "bumper" else "--",
+                label=f"{r['mode']}, {r['posture']} posture: peak {r['peak_force_n']:.0f} N")
     ax.set_xlabel("time after first contact [ms]")
-    ax.set_ylabel("wall contact force (truth) [N]")
-    ax.set_title("0.3 m/s into a wall, arms in the bumper posture")
+    ax.set_ylabel("end-effector / wall normal force (truth, 2 kHz, unfiltered) [N]")
+    ax.set_title("0.3 m/s into a wall, rubber end-effectors; base stops 0.1 s after contact")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -160,7 +169,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     impact = drive_mode_available()
     notes = []
     if impact:
-        tasks += [("impact", seed, (mode,)) for mode in ("hold", "compliant")]
+        tasks += [("impact", seed, (mode, posture)) for posture in ("bumper", "low_mass")
+                  for mode in ("hold", "compliant")]
     else:
         notes.append("the simulator has no 'drive' mode: wall impact not measured")
     if seed != 0:
@@ -176,10 +186,11 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
             progress.update("trials", done, len(tasks), kind)
     stiffness = sorted(results["stiffness"], key=lambda r: r["direction"])
     steps = sorted(results["step"], key=lambda r: (r["gravity_source"], r["direction"]))
-    impacts = sorted(results["impact"], key=lambda r: r["mode"])
+    impacts = sorted(results["impact"], key=lambda r: (r["posture"], r["mode"]))
     model_steps = [r for r in steps if r["gravity_source"] == "model"]
     sensed_steps = [r for r in steps if r["gravity_source"] == "sensed"]
-    compliant = stiffness + steps + [r for r in impacts if r["mode"] == "compliant"]
+    compliant = stiffness + steps + [r for r in impacts
+                                     if r["mode"] == "compliant" and r["posture"] == "bumper"]
     metrics = {
         "seed": seed,
         "stiffness_error_pct": max(r["stiffness_error_pct"] for r in stiffness),
@@ -193,13 +204,21 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "stiffness": stiffness, "steps": steps, "impacts": impacts, "targets": TARGETS,
     }
     if impacts:
-        by_mode = {r["mode"]: r for r in impacts}
-        key = f"peak_force_{int(IMPACT_WINDOW_S * 1000)}ms_n"
-        metrics["impact_force_ratio"] = by_mode["compliant"][key] / by_mode["hold"][key]
-        metrics["impact_force_ratio_unfiltered"] = (by_mode["compliant"]["peak_force_n"]
-                                                    / by_mode["hold"]["peak_force_n"])
-        metrics["impact_force_ratio_10ms"] = (by_mode["compliant"]["peak_force_10ms_n"]
-                                              / by_mode["hold"]["peak_force_10ms_n"])
+        from ubot5_experiments.compliance_trials import (
+            bumper_posture,
+            low_mass_bumper_posture,
+            reflected_mass_along_x_kg,
+        )
+
+        by = {(r["posture"], r["mode"]): r for r in impacts}
+        metrics["impact_force_ratio"] = (by["bumper", "compliant"]["peak_force_n"]
+                                         / by["bumper", "hold"]["peak_force_n"])
+        metrics["impact_force_ratio_low_mass_posture"] = (
+            by["low_mass", "compliant"]["peak_force_n"] / by["low_mass", "hold"]["peak_force_n"])
+        for name, joints in (("bumper", bumper_posture()), ("low_mass", low_mass_bumper_posture())):
+            q = [joints[f"right_arm_{j}_joint"] for j in ("tilt", "pan", "twist", "elbow")]
+            metrics[f"reflected_mass_x_kg_{name}_posture"] = reflected_mass_along_x_kg("right", q)
+            metrics[f"{name}_posture_deg"] = [round(math.degrees(v), 2) for v in q]
     metrics["targets_met"] = {
         name: (bool(metrics[name] <= target) if name in metrics else None)
         for name, target in TARGETS.items()}
@@ -222,9 +241,14 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
                      f"ss error {1000 * r['steady_state_error_m']:.1f} mm, tail travel "
                      f"{1000 * r['tail_travel_m']:.2f} mm", _currents(r)))
     for r in impacts:
-        rows.append((f"impact ({r['mode']})", f"peak {r['peak_force_n']:.0f} N",
-                     f"10 ms {r['peak_force_10ms_n']:.0f} N, 20 ms {r['peak_force_20ms_n']:.0f} "
-                     f"N, {r['speed_at_contact_m_s']:.2f} m/s at contact",
+        per_ee = "/".join(f"{v:.0f}" for v in r["peak_force_per_end_effector_n"])
+        rows.append((f"impact ({r['mode']}, {r['posture']} posture)",
+                     f"peak {r['peak_force_n']:.0f} N",
+                     f"L/R {per_ee} N at {r['peak_force_time_ms']:.1f} ms; impulse first "
+                     f"{r['first_episode_ms']:.1f} ms {r['impulse_first_episode_n_s']:.2f} N s, "
+                     f"0.1 s {r['impulse_impact_n_s']:.2f} N s; peak decel "
+                     f"{r['peak_deceleration_m_s2']:.1f} m/s^2; body contact "
+                     f"{r['peak_body_contact_force_n']:.0f} N",
                      _currents(r) if r["mode"] == "compliant" else "-"))
     for name, target in TARGETS.items():
         if name in metrics:

@@ -7,6 +7,8 @@ simulator's truth (contact forces) are used only to drive and score the trials.
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -239,28 +241,112 @@ def drive_mode_available() -> bool:
     return True
 
 
-def moving_average(values: np.ndarray, window: int) -> np.ndarray:
-    if window <= 1 or len(values) < window:
-        return values
-    return np.convolve(values, np.ones(window) / window, mode="valid")
+@functools.lru_cache(maxsize=1)
+def _pinocchio_robot():
+    import pinocchio as pin
+    from ubot5_description.paths import urdf_path
+
+    model = pin.buildModelFromUrdf(str(urdf_path()))
+    return model, model.createData()
+
+
+def reflected_mass_along_x_kg(arm: str, positions_rad) -> float:
+    """The arm's effective mass at its end-effector centre along the base's x axis (the
+    driving direction), 1 / (e_x^T J M^-1 J^T e_x) over the arm's 4 joints, base held [kg]."""
+    import pinocchio as pin
+
+    model, data = _pinocchio_robot()
+    joints = [model.getJointId(f"{arm}_arm_{j}_joint") for j in ("tilt", "pan", "twist", "elbow")]
+    iq = [model.joints[j].idx_q for j in joints]
+    iv = [model.joints[j].idx_v for j in joints]
+    q = pin.neutral(model)
+    q[iq] = positions_rad
+    inertia = pin.crba(model, data, q)
+    inertia = np.triu(inertia) + np.triu(inertia, 1).T
+    frame = model.getFrameId(f"{arm}_end_effector")
+    pin.computeJointJacobians(model, data, q)
+    jx = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[0, iv]
+    return float(1.0 / (jx @ np.linalg.solve(inertia[np.ix_(iv, iv)], jx)))
+
+
+def low_mass_bumper_posture(resolution_deg: float = 2.0) -> dict[str, float]:
+    """Both arms: among the postures that satisfy the bumper restrictions of
+    `bumper_posture.yaml` (height, margin ahead of the body, pan and twist fixed, the
+    singularity guard), the one with the least reflected mass along x (thesis ch. 4: a
+    bumper posture is chosen by what the arm senses and passes on along the driving
+    direction). Joint -> [rad]."""
+    from ubot5_force.arm_kinematics import load_arm
+    from ubot5_force.posture_search import BumperRestrictions, bumper_feasible, evaluate
+
+    path = _repo_root() / "ros2_ws" / "src" / "ubot5_force" / "config" / "bumper_posture.yaml"
+    doc = yaml.safe_load(path.read_text())["bumper_posture"]
+    restrictions = BumperRestrictions(**{k: v for k, v in doc["restrictions"].items()})
+    guard = doc["produced_by"]["min_singular_value_m_per_rad"]
+    geom = load_arm("right")
+    step = np.radians(resolution_deg)
+    best = (math.inf, None)
+    for tilt in np.arange(geom.lower[0], geom.upper[0] + 1e-9, step):
+        for elbow in np.arange(geom.lower[3], geom.upper[3] + 1e-9, step):
+            q = np.array([tilt, restrictions.pan_rad, restrictions.twist_rad, elbow])
+            values = evaluate(geom, q[None, :])
+            if not (bumper_feasible(geom, values["position"], restrictions)[0]
+                    and values["sigma_min"][0] >= guard):
+                continue
+            mass = reflected_mass_along_x_kg("right", q)
+            if mass < best[0]:
+                best = (mass, q)
+    if best[1] is None:
+        raise ValueError("no posture satisfies the bumper restrictions")
+    names = ("tilt", "pan", "twist", "elbow")
+    return {f"{side}_arm_{n}_joint": float(v) for side in ("left", "right")
+            for n, v in zip(names, best[1])}
+
+
+END_EFFECTOR_LINKS = ("left_end_effector", "right_end_effector")
+IMPACT_IMPULSE_WINDOW_S = 0.1  # the impulse of the impact phase: first contact to the stop order
 
 
 def impact_trial(seed: int, config: ComplianceConfig, mode: str, speed_m_s: float = 0.3,
                  wall_x_m: float = 0.70, reaction_s: float = 0.1, after_s: float = 1.0,
-                 windows_s=(0.01, 0.02)) -> dict:
+                 posture: dict | None = None, physics_rate_hz: float = 2000.0,
+                 record_arms: bool = False) -> dict:
     """Drive at `speed_m_s` into a wall with both arms in the bumper posture, held stiff
     (`mode` "hold") or compliant. The base is told to stop `reaction_s` after the first
-    contact (the same rule for both: a bump detector's latency). Scored on the simulator's
-    truth: the wall's contact force on the robot at every physics step [N], its peak, and
-    its peaks averaged over `windows_s` (a force sensor's bandwidth)."""
-    rig = CompliantArmRig(seed, config, arms=("left", "right"), sim_config=SimConfig(
-        seed=seed, mode="drive", initial_positions_rad=bumper_posture()))
+    contact (the same rule for both: a bump detector's latency).
+
+    Scored on the simulator's truth at every physics step (2 kHz), unfiltered: the normal
+    contact force between the end-effectors and the wall [N] (sum over both end-effectors and
+    all contact points) and its peak; its impulse over the first `IMPACT_IMPULSE_WINDOW_S`
+    after the first contact and over the whole trial [N s]; the peak deceleration of the
+    base along its heading [m/s^2] (finite difference of the base velocity per step); contacts
+    of other links with the wall (body collisions) separately. `posture`: both arms' joint
+    positions [rad] (default: the bumper posture). `physics_rate_hz`: the controllers run
+    every 4 physics steps (500 Hz at the default 2 kHz; 1 kHz gives the maze's 250 Hz)."""
+    cfg = SimConfig(seed=seed, mode="drive", initial_positions_rad=posture or bumper_posture(),
+                    physics_rate_hz=physics_rate_hz)
+    rig = CompliantArmRig(seed, config, arms=("left", "right"), sim_config=cfg)
     sim = rig.sim
-    force, times = [], []
+    force, other, times, velocity, per_link = [], [], [], [], []
+    arm_log = []
 
     def probe():
         times.append(sim.time_s)
-        force.append(sum(c[3] for c in sim.world.contacts_with_robot()))
+        ee = dict.fromkeys(END_EFFECTOR_LINKS, 0.0)
+        body = 0.0
+        for link, _, _, f in sim.world.contacts_with_robot():
+            if link in ee:
+                ee[link] += f
+            else:
+                body += f
+        force.append(sum(ee.values()))
+        per_link.append([ee[link] for link in END_EFFECTOR_LINKS])
+        other.append(body)
+        heading = sim.world.rotation_world_from_base()[:, 0]
+        velocity.append(float(sim.world.base_velocity()[0] @ heading))
+        if record_arms:
+            q, qd = sim.joint_state()
+            arm_log.append((q.copy(), qd.copy(), sim.true_current_a.copy(),
+                            sim.servo.mode.copy()))
 
     try:
         rig.run(0.5)
@@ -269,7 +355,7 @@ def impact_trial(seed: int, config: ComplianceConfig, mode: str, speed_m_s: floa
         sim.spawn_walls([WallSegment(wall_x_m, -1.5, wall_x_m, 1.5)])
         contact_s = None
         speed_at_contact = float("nan")
-        limit_s = 10.0
+        limit_s = 10.0 + wall_x_m / speed_m_s
         start = sim.time_s
         ratio = requested_ratio = 0.0
         while sim.time_s - start < limit_s:
@@ -284,21 +370,42 @@ def impact_trial(seed: int, config: ComplianceConfig, mode: str, speed_m_s: floa
                     requested_ratio = max(requested_ratio, float(np.max(
                         np.abs(cmd.requested_currents_a) / rated)))
                     ratio = max(ratio, float(np.max(np.abs(rig.true_currents_a(arm)) / rated)))
-            if contact_s is None and force and force[-1] > 0:
-                contact_s = times[-1]
-                speed_at_contact = float(np.linalg.norm(sim.world.base_velocity()[0][:2]))
+            if contact_s is None and (force[-1] > 0 or other[-1] > 0):
+                hit = next(i for i in range(len(force)) if force[i] > 0 or other[i] > 0)
+                contact_s = times[hit]
+                speed_at_contact = velocity[hit]
         if contact_s is None:
             raise RuntimeError(f"no wall contact within {limit_s} s")
+        joint_names = sim.joint_names
     finally:
         rig.close()
     f = np.array(force)
     t = np.array(times) - contact_s
     dt = float(np.median(np.diff(times)))
-    result = {"mode": mode, "speed_at_contact_m_s": speed_at_contact,
-              "peak_force_n": float(f.max()), "max_current_ratio": ratio,
-              "max_requested_current_ratio": requested_ratio,
-              "trace": {"t_s": t, "force_n": f}}
-    for w in windows_s:
-        result[f"peak_force_{int(round(w * 1000))}ms_n"] = float(
-            moving_average(f, int(round(w / dt))).max())
+    v = np.array(velocity)
+    acceleration = np.diff(v, prepend=v[0]) / dt
+    after = t >= 0
+    impact = after & (t < IMPACT_IMPULSE_WINDOW_S)
+    result = {"mode": mode, "speed_m_s": speed_m_s, "speed_at_contact_m_s": speed_at_contact,
+              "peak_force_n": float(f.max()),
+              "peak_force_time_ms": float(1000 * t[int(np.argmax(f))]),
+              "peak_force_per_end_effector_n": np.array(per_link).max(axis=0).tolist(),
+              "impulse_impact_n_s": float(f[impact].sum() * dt),
+              "impulse_total_n_s": float(f.sum() * dt),
+              "peak_deceleration_m_s2": float(-acceleration[after].min()),
+              "peak_body_contact_force_n": float(np.max(other)),
+              "max_current_ratio": ratio, "max_requested_current_ratio": requested_ratio,
+              "trace": {"t_s": t, "force_n": f, "body_force_n": np.array(other),
+                        "base_speed_m_s": v, "base_acceleration_m_s2": acceleration}}
+    # The first contact episode (until the force first returns to zero): for an arm of
+    # reflected mass m hitting with restitution e its impulse is m v (1 + e).
+    start = int(np.argmax(after & (f > 0)))
+    gap = np.flatnonzero(f[start:] <= 0)
+    end = start + (int(gap[0]) if gap.size else len(f) - start)
+    result["first_episode_ms"] = float(1000 * (end - start) * dt)
+    result["impulse_first_episode_n_s"] = float(f[start:end].sum() * dt)
+    if record_arms:
+        q, qd, current, modes = (np.array(x) for x in zip(*arm_log))
+        result["trace"].update({"joint_names": joint_names, "q_rad": q, "qd_rad_s": qd,
+                                "current_a": current, "servo_mode": modes})
     return result
