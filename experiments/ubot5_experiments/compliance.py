@@ -138,18 +138,21 @@ def _stiffness_figure(stiffness, path: Path) -> Path:
 
 def _impact_figure(impacts, path: Path) -> Path:
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for r in impacts:
-        tr = r["trace"]
-        sel = (tr["t_s"] >= -0.01) & (tr["t_s"] <= 0.3)
-        ax.plot(1000 * tr["t_s"][sel], tr["force_n"][sel], lw=0.9,
-                ls="-" if r["posture"] == "bumper" else "--",
-                label=f"{r['mode']}, {r['posture']} posture: peak {r['peak_force_n']:.0f} N")
-    ax.set_xlabel("time after first contact [ms]")
-    ax.set_ylabel("end-effector / wall normal force (truth, 2 kHz, unfiltered) [N]")
-    ax.set_title("0.3 m/s into a wall, rubber end-effectors; base stops 0.1 s after contact")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), sharey=True)
+    for ax, (start, end) in zip(axes, ((-0.01, 0.3), (-0.002, 0.03))):
+        for r in impacts:
+            tr = r["trace"]
+            sel = (tr["t_s"] >= start) & (tr["t_s"] <= end)
+            ax.plot(1000 * tr["t_s"][sel], tr["force_n"][sel], lw=0.9,
+                    marker="." if end < 0.1 else None, ms=3,
+                    ls="-" if r["posture"] == "bumper" else "--",
+                    label=f"{r['mode']}, {r['posture']} posture: peak {r['peak_force_n']:.0f} N")
+        ax.set_xlabel("time after first contact [ms]")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("end-effectors / wall normal force (truth, 2 kHz, unfiltered) [N]")
+    axes[0].set_title("0.3 m/s into a wall, rubber end-effectors; base told to stop at 0.1 s")
+    axes[1].set_title("first 30 ms (one dot per physics step)")
+    axes[0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -247,7 +250,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
                      f"L/R {per_ee} N at {r['peak_force_time_ms']:.1f} ms; impulse first "
                      f"{r['first_episode_ms']:.1f} ms {r['impulse_first_episode_n_s']:.2f} N s, "
                      f"0.1 s {r['impulse_impact_n_s']:.2f} N s; peak decel "
-                     f"{r['peak_deceleration_m_s2']:.1f} m/s^2; body contact "
+                     f"{r['peak_deceleration_before_stop_m_s2']:.1f} m/s^2 (braking "
+                     f"{r['peak_deceleration_m_s2']:.1f}); body contact "
                      f"{r['peak_body_contact_force_n']:.0f} N",
                      _currents(r) if r["mode"] == "compliant" else "-"))
     for name, target in TARGETS.items():

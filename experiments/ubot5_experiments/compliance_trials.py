@@ -318,7 +318,8 @@ def impact_trial(seed: int, config: ComplianceConfig, mode: str, speed_m_s: floa
     contact force between the end-effectors and the wall [N] (sum over both end-effectors and
     all contact points) and its peak; its impulse over the first `IMPACT_IMPULSE_WINDOW_S`
     after the first contact and over the whole trial [N s]; the peak deceleration of the
-    base along its heading [m/s^2] (finite difference of the base velocity per step); contacts
+    base along its heading [m/s^2] (finite difference of the base velocity per step), overall
+    and before the stop order (the impact's, not the wheels' braking); contacts
     of other links with the wall (body collisions) separately. `posture`: both arms' joint
     positions [rad] (default: the bumper posture). `physics_rate_hz`: the controllers run
     every 4 physics steps (500 Hz at the default 2 kHz; 1 kHz gives the maze's 250 Hz)."""
@@ -393,6 +394,8 @@ def impact_trial(seed: int, config: ComplianceConfig, mode: str, speed_m_s: floa
               "impulse_impact_n_s": float(f[impact].sum() * dt),
               "impulse_total_n_s": float(f.sum() * dt),
               "peak_deceleration_m_s2": float(-acceleration[after].min()),
+              "peak_deceleration_before_stop_m_s2": float(
+                  -acceleration[after & (t < reaction_s)].min()),
               "peak_body_contact_force_n": float(np.max(other)),
               "max_current_ratio": ratio, "max_requested_current_ratio": requested_ratio,
               "trace": {"t_s": t, "force_n": f, "body_force_n": np.array(other),
