@@ -1,4 +1,5 @@
-"""The force estimator node over DDS: self-tare, a known endpoint force, garbage input."""
+"""The force estimator node over DDS: self-tare, a known endpoint force, garbage input, the
+gravity-aligned wrenches (the simulator's IMU; a fake IMU at a known pitch, then none)."""
 
 import math
 import time
@@ -7,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import ROOT, NodeProcess
 from geometry_msgs.msg import WrenchStamped
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 from ubot5_interfaces.srv import ApplyEndpointForce
 
 # The streaming estimate (currents as they are, no stiction routine): the simulated gearboxes
@@ -26,6 +27,7 @@ def estimator(sim, probe):
                        "force_estimator_node", log_name="force_estimator")
     probe.subscribe(WrenchStamped, "/right_arm/wrench")
     probe.subscribe(WrenchStamped, "/right_arm/wrench_filtered")
+    probe.subscribe(WrenchStamped, "/right_arm/wrench_gravity")
     try:
         probe.wait_for("/right_arm/wrench", count=50, timeout_s=30.0)
     except AssertionError:
@@ -154,3 +156,66 @@ def test_four_newtons_static_measurement_over_dds(sim, probe, estimator):
     finally:
         side.close()
         driver.stop()
+
+
+def _by_stamp(msgs):
+    return {(m.header.stamp.sec, m.header.stamp.nanosec): np.array(
+        [m.wrench.force.x, m.wrench.force.y, m.wrench.force.z]) for m in msgs}
+
+
+def test_gravity_aligned_wrench_with_the_simulated_imu(sim, probe, estimator):
+    """The stand holds the base level: the gravity-aligned wrench is the raw one, rotated by
+    the estimated tilt only (IMU bias and noise: well under 3 deg), stamp for stamp."""
+    probe.clear("/right_arm/wrench_gravity")
+    gravity = probe.wait_for("/right_arm/wrench_gravity", count=50)
+    assert gravity[-1].header.frame_id == "base_stabilized"
+    raw = _by_stamp(probe.messages("/right_arm/wrench"))
+    pairs = [(raw[k], v) for k, v in _by_stamp(gravity).items() if k in raw]
+    assert len(pairs) >= 20
+    for f_base, f_level in pairs:
+        assert np.linalg.norm(f_level) == pytest.approx(np.linalg.norm(f_base), abs=1e-9)
+        assert np.linalg.norm(f_level - f_base) <= math.radians(3.0) * np.linalg.norm(f_base)
+
+
+def test_gravity_aligned_wrench_follows_a_known_pitch_and_stops_when_stale(sim, probe):
+    """A second estimator (namespace /tilted) on a fake IMU that reads a 30 deg forward lean,
+    stamped like the joint samples: its wrench_gravity is its raw wrench rotated by 30 deg
+    about y; when the fake IMU stops, the raw wrenches go on and the gravity-aligned ones stop
+    with a warning."""
+    proc = NodeProcess(ROOT / "scripts" / "bin" / "ros2", "run", "ubot5_force",
+                       "force_estimator_node", "--ros-args", "-r", "__ns:=/tilted",
+                       "-r", "joint_states:=/joint_states", "-r", "motor_currents:=/motor_currents",
+                       "-r", "imu:=/tilted/fake_imu", "-p", "stats_period_s:=0.0",
+                       log_name="force_estimator_tilted")
+    pub = probe.publisher(Imu, "/tilted/fake_imu")
+    pitch = math.radians(30.0)
+    fake = Imu()
+    fake.linear_acceleration.x = -9.81 * math.sin(pitch)
+    fake.linear_acceleration.z = 9.81 * math.cos(pitch)
+    probe.subscribe(WrenchStamped, "/tilted/right_arm/wrench")
+    probe.subscribe(WrenchStamped, "/tilted/right_arm/wrench_gravity")
+    try:
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline and len(
+                probe.messages("/tilted/right_arm/wrench_gravity")) < 100:
+            fake.header.stamp = probe.messages("/joint_states")[-1].header.stamp
+            pub.publish(fake)
+            time.sleep(0.01)
+        raw = _by_stamp(probe.messages("/tilted/right_arm/wrench"))
+        gravity = _by_stamp(probe.wait_for("/tilted/right_arm/wrench_gravity", count=100,
+                                           timeout_s=1.0))
+        c, s = math.cos(pitch), math.sin(pitch)
+        rotation = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+        pairs = [(raw[k], v) for k, v in gravity.items() if k in raw]
+        assert len(pairs) >= 50
+        for f_base, f_level in pairs:
+            np.testing.assert_allclose(f_level, rotation @ f_base, atol=1e-4)
+        time.sleep(0.3)  # the fake IMU is silent from here on
+        probe.clear("/tilted/right_arm/wrench")
+        probe.clear("/tilted/right_arm/wrench_gravity")
+        probe.wait_for("/tilted/right_arm/wrench", count=100)
+        assert probe.messages("/tilted/right_arm/wrench_gravity") == []
+        assert "no gravity-aligned wrench" in proc.output()
+        assert proc.alive()
+    finally:
+        proc.stop()

@@ -19,4 +19,12 @@ force_estimator_node:
     gains_file: ""               # "" = ubot5_driver's config/joint_torque_gains.yaml if installed
     stats_period_s: 10.0         # log processing-time statistics this often [s]; 0 = never
     base_frame_id: base_link
+    gravity_frame_id: base_stabilized  # {arm}_arm/wrench_gravity: base_link without roll/pitch
+    max_tilt_age_s: 0.05         # no gravity-aligned wrench without an IMU tilt this close [s]
+    tilt_correction_gain_1_s: 2.0  # tilt filter: accelerometer correction [1/s]
+    tilt_bias_gain_1_s2: 0.5     # tilt filter: gyro-bias learning [1/s^2]
+    wheel_radius_m: 0.10         # the axle's acceleration from the wheel encoders [m]
+    wheel_joints: [left_wheel_joint, right_wheel_joint]  # [] = no acceleration correction
+    gravity_from_tilt: true      # model gravity follows the IMU tilt
+    gravity_update_rad: 0.002    # re-evaluate the model's gravity beyond this tilt change [rad]
     executor: events             # events (EventsExecutor, low latency) | single

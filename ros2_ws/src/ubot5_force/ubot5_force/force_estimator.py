@@ -41,6 +41,9 @@ Caching: the force map P = (J J^T + lambda^2 I)^-1 J (both arms, 2 x 3 x 4), the
 positions and g(q) are recomputed only when an arm or trunk encoder changed. Wheels do not
 affect the arms and are ignored.
 
+Tilting base: `set_gravity_base(g)` gives the model gravity in base axes (from the base's
+tilt); the default is (0, 0, -9.81), a level base.
+
 Temperature drift: `set_current_offset_correction(arm, offsets_a)` takes a per-joint current
 correction [A] (e.g. from a thermal model of the H-bridge) subtracted from the measured
 currents before the torque conversion (tares record the corrected currents).
@@ -242,6 +245,7 @@ class ForceEstimator:
         self._last_qa = np.zeros(0)
         self._ee = np.zeros((2, 3))
         self._g = np.zeros((2, 4))
+        self._gravity_changed = False
         self._filtered = np.zeros((2, 3))
         self._filter_stamp: float | None = None
         self._omega = 2.0 * math.pi * self.config.filter_cutoff_hz
@@ -254,6 +258,16 @@ class ForceEstimator:
         self.last_damping = np.zeros(2)
 
     # -- configuration ---------------------------------------------------------------------
+    def set_gravity_base(self, gravity_base_m_s2) -> None:
+        """Gravity in base_link axes [m/s^2] (default (0, 0, -9.81)), e.g. from the base's
+        tilt: the model's g(q) follows it from the next update and tare on. Tares keep the
+        g(q_tare) of the gravity they were taken under (what their torques balanced)."""
+        try:
+            self.model.set_gravity(gravity_base_m_s2)
+        except ArmModelError as exc:
+            raise ForceEstimatorError(str(exc)) from exc
+        self._gravity_changed = True
+
     def set_current_offset_correction(self, arm: str, offsets_a) -> None:
         """Per-joint current correction [A] (tilt, pan, twist, elbow), subtracted from the
         measured currents before the torque conversion (temperature-drift hook)."""
@@ -422,6 +436,10 @@ class ForceEstimator:
             self.model.set_q_indexed(m.q_dst, qa)
             self._update_force_map()
             self._last_qa = qa
+        elif self._gravity_changed and not self.baseline:
+            self.model.set_q_indexed(m.q_dst, qa)  # no-op unless the model is shared
+            self._g = self.model.gravity_torques_stack()
+        self._gravity_changed = False
         tared_now = ()
         if not self._valid.all():
             if cfg.auto_tare:

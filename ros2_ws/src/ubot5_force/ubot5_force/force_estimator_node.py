@@ -9,6 +9,18 @@ Topics (relative names, so namespaces and remapping work):
        force on the end-effector [N] in `base_frame_id`, stamp = the input stamp, torque = 0
   out  left_arm/wrench_filtered, right_arm/wrench_filtered  low-pass filtered, same frame
   out  contact_events          ubot5_interfaces/ContactEvent (reliable)
+  in   imu                     sensor_msgs/Imu (sensor QoS): chassis gyro and accelerometer
+  out  left_arm/wrench_gravity, right_arm/wrench_gravity  WrenchStamped (sensor QoS): the raw
+       wrench rotated into the gravity-aligned `gravity_frame_id` (base_link's origin and
+       yaw, z up against gravity), published after the raw and filtered wrenches and only
+       while the tilt is fresh (an IMU sample within `max_tilt_age_s` of the wrench's stamp)
+
+Tilt: the node estimates the base's roll and pitch from the IMU itself (ubot5_force
+tilt_estimator: gyro integrated, accelerometer correction, gyro bias learned, the axle's
+acceleration from the wheel encoders in joint_states removed); it exists in every mode
+(stand, drive, balance) and runs at the sensor rate. With `gravity_from_tilt` the model's
+gravity follows the tilt (in base axes) whenever it moved by more than `gravity_update_rad`,
+so the gravity compensation holds on a pitching base; a stale tilt keeps the last gravity.
 
 Until an arm's tare_state arrives, the node tares the arm on its first good sample (and logs
 it). Each pair is processed in the subscription callback that completes it (one thread;
@@ -36,7 +48,7 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 from ubot5_driver.gain_calibration import default_gains_path
 from ubot5_interfaces.msg import ContactEvent, TareState
 from ubot5_node_support.executors import freeze_startup_objects, sensor_stream_executor, spin
@@ -52,6 +64,8 @@ from ubot5_force.force_estimator import (
     ForceEstimatorError,
     load_joint_gains,
 )
+from ubot5_force.gravity_frame import StaleTiltError, TiltGate, gravity_in_base_m_s2
+from ubot5_force.tilt_estimator import TiltEstimator, TiltEstimatorError
 
 TARE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -137,6 +151,21 @@ class ForceEstimatorNode(Node):
                 self.create_publisher(WrenchStamped, f"{arm}_arm/wrench_filtered",
                                       qos_profile_sensor_data)))
         self._event_pub = self.create_publisher(ContactEvent, "contact_events", EVENT_QOS)
+        self.tilt = TiltEstimator(p["tilt_correction_gain_1_s"], p["tilt_bias_gain_1_s2"],
+                                  wheel_radius_m=p["wheel_radius_m"])
+        self.tilt_gate = TiltGate(p["max_tilt_age_s"])
+        self._imu_stamp_s: float | None = None
+        self._gravity_tilt = (0.0, 0.0)
+        self._wheel_names = tuple(p["wheel_joints"])
+        self._wrench_g = []
+        self._gravity_pubs = []
+        for arm in ARMS:
+            msg = WrenchStamped()
+            msg.header.frame_id = p["gravity_frame_id"]
+            self._wrench_g.append(msg)
+            self._gravity_pubs.append(self.create_publisher(
+                WrenchStamped, f"{arm}_arm/wrench_gravity", qos_profile_sensor_data))
+        self.create_subscription(Imu, "imu", self._on_imu, qos_profile_sensor_data)
         input_qos = QoSProfile(depth=p["input_queue_depth"],
                                reliability=ReliabilityPolicy.BEST_EFFORT)
         self.create_subscription(JointState, "joint_states", self._on_joint_states, input_qos)
@@ -217,6 +246,34 @@ class ForceEstimatorNode(Node):
                                       "0 = never", 0.0, 3600.0),
             "base_frame_id": declare("base_frame_id", "base_link",
                                      "frame of the wrenches and contact events (REP 105)"),
+            "gravity_frame_id": declare(
+                "gravity_frame_id", "base_stabilized",
+                "frame of {arm}_arm/wrench_gravity: base_link's origin and yaw, z up against "
+                "gravity (base_link without roll and pitch)"),
+            "max_tilt_age_s": declare("max_tilt_age_s", 0.05,
+                                      "no gravity-aligned wrench when the newest IMU tilt is "
+                                      "further than this from the wrench's stamp [s]",
+                                      0.001, 10.0),
+            "tilt_correction_gain_1_s": declare(
+                "tilt_correction_gain_1_s", 2.0,
+                "tilt filter: accelerometer correction gain [1/s]", 0.01, 100.0),
+            "tilt_bias_gain_1_s2": declare("tilt_bias_gain_1_s2", 0.5,
+                                           "tilt filter: gyro-bias learning gain [1/s^2]",
+                                           0.0, 100.0),
+            "wheel_radius_m": declare("wheel_radius_m", 0.10,
+                                      "wheel radius for the axle's acceleration [m]",
+                                      0.01, 1.0),
+            "wheel_joints": declare(
+                "wheel_joints", ["left_wheel_joint", "right_wheel_joint"],
+                "wheel joints in joint_states (their mean rate gives the axle's acceleration, "
+                "removed from the accelerometer; empty: assume none)"),
+            "gravity_from_tilt": declare(
+                "gravity_from_tilt", True,
+                "the model's gravity follows the IMU tilt (false: always -z of base_link)"),
+            "gravity_update_rad": declare(
+                "gravity_update_rad", 0.002,
+                "re-evaluate the model's gravity when the tilt moved by more than this [rad]",
+                0.0, 0.5),
             "executor": declare("executor", "events",
                                 "events (rclpy's EventsExecutor: low latency) or single "
                                 "(SingleThreadedExecutor)", read_only=True),
@@ -229,8 +286,10 @@ class ForceEstimatorNode(Node):
             raise ParameterValueError(f"age_reference must be one of {AGE_REFERENCES}")
         if p["contact_off_threshold_n"] > p["contact_on_threshold_n"]:
             raise ParameterValueError("contact_off_threshold_n must not exceed the on threshold")
-        if not p["base_frame_id"]:
-            raise ParameterValueError("base_frame_id must not be empty")
+        if not p["base_frame_id"] or not p["gravity_frame_id"]:
+            raise ParameterValueError("base_frame_id and gravity_frame_id must not be empty")
+        if len(p["wheel_joints"]) not in (0, 2):
+            raise ParameterValueError("wheel_joints: two names (left, right) or none")
         return p
 
     def _load_gains(self, path_text: str):
@@ -361,6 +420,61 @@ class ForceEstimatorNode(Node):
                                          est.end_effector_base_m[k])
             if event is not None:
                 self._publish_event(event, stamp)
+        if arms:
+            self._publish_gravity_aligned(arms, stamp, stamp_s, force)
+
+    def _publish_gravity_aligned(self, arms, stamp, stamp_s: float, force) -> None:
+        try:
+            rotation = self.tilt_gate.rotation_for(stamp_s)
+        except StaleTiltError as exc:
+            self._warn("tilt", f"no gravity-aligned wrench: {exc}")
+            return
+        rotated = force @ rotation.T
+        for k in arms:
+            msg = self._wrench_g[k]
+            msg.header.stamp = stamp
+            f = msg.wrench.force
+            f.x, f.y, f.z = rotated[k].tolist()
+            self._gravity_pubs[k].publish(msg)
+
+    def _on_imu(self, msg: Imu) -> None:
+        stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        dt = None if self._imu_stamp_s is None else stamp_s - self._imu_stamp_s
+        if dt is not None and dt <= 0.0:
+            if dt < 0.0:  # time went back (simulator reset): start over
+                self.tilt.reset()
+                dt = None
+            else:
+                return
+        w, a = msg.angular_velocity, msg.linear_acceleration
+        try:
+            estimate = self.tilt.update((w.x, w.y, w.z), (a.x, a.y, a.z), dt,
+                                        mean_wheel_rate_rad_s=self._mean_wheel_rate())
+        except TiltEstimatorError as exc:
+            self.tilt_gate.set_tilt(stamp_s, float("nan"), float("nan"))
+            self._warn("imu", f"imu sample rejected: {exc}")
+            return
+        self._imu_stamp_s = stamp_s
+        roll, pitch = estimate.roll_rad, estimate.pitch_rad
+        self.tilt_gate.set_tilt(stamp_s, roll, pitch)
+        if self._p["gravity_from_tilt"] and max(
+                abs(roll - self._gravity_tilt[0]),
+                abs(pitch - self._gravity_tilt[1])) > self._p["gravity_update_rad"]:
+            gravity = gravity_in_base_m_s2(roll, pitch)
+            self.estimator.set_gravity_base(gravity)
+            self.static_estimator.set_gravity_base(gravity)
+            self._gravity_tilt = (roll, pitch)
+
+    def _mean_wheel_rate(self) -> float | None:
+        joints = self._latest_joint_state
+        if not self._wheel_names or joints is None:
+            return None
+        try:
+            rates = [joints.velocity[joints.name.index(n)] for n in self._wheel_names]
+        except (ValueError, IndexError):
+            return None
+        mean = 0.5 * (rates[0] + rates[1])
+        return mean if np.isfinite(mean) else None
 
     def _publish_event(self, event, stamp) -> None:
         msg = ContactEvent()
