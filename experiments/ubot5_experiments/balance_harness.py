@@ -36,8 +36,12 @@ class BalancingRobot:
     """One simulated robot, balancing; `period()` advances one control period (2 ms)."""
 
     def __init__(self, seed: int, config: BalanceConfig | None = None,
-                 model: BalanceModel | None = None):
-        self.sim = Ubot5Simulator(SimConfig(mode="balance", seed=seed))
+                 model: BalanceModel | None = None, physics_rate_hz: float = 2000.0,
+                 initial_positions_rad: dict | None = None):
+        self.sim = Ubot5Simulator(SimConfig(mode="balance", seed=seed,
+                                            physics_rate_hz=physics_rate_hz,
+                                            initial_positions_rad=dict(
+                                                initial_positions_rad or {})))
         self.model = model or BalanceModel()
         wheels = self.sim.table.subset(WHEEL_JOINTS)
         self.controller = BalanceController(self.model, wheels.torque_per_amp_nm,
@@ -49,6 +53,7 @@ class BalancingRobot:
         self._periods_per_posture = round(CONTROL_RATE_HZ / POSTURE_RATE_HZ)
         self.periods = 0
         self.last: BalanceOutput | None = None
+        self.last_imu = None  # the IMU reading the controller got last
 
     @property
     def time_s(self) -> float:
@@ -60,6 +65,7 @@ class BalancingRobot:
         if self.periods % self._periods_per_posture == 0:
             self.controller.set_posture(dict(zip(self._posture_names, q[self._posture_idx])))
         imu = self.sim.imu_reading()
+        self.last_imu = imu
         w = self._wheel_idx
         out = self.controller.step(imu.angular_velocity_rad_s, imu.linear_acceleration_m_s2,
                                    WheelState((q[w[0]], q[w[1]]), (qd[w[0]], qd[w[1]])))
@@ -93,6 +99,10 @@ class BalancingRobot:
 
     def base_position_m(self) -> np.ndarray:
         return self.sim.world.base_pose()[0]
+
+    def base_yaw_rad(self) -> float:
+        x, y, z, w = self.sim.world.base_pose()[1]
+        return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
     def true_equilibrium_pitch_rad(self) -> float:
         """The posture's equilibrium (centre of mass above the axle) from the description the

@@ -6,10 +6,18 @@ robot in the stand, and runs the `grasp` node's state machine (ubot5_grasp) on t
 compliance controller cores (ubot5_driver) and the force estimator core (ubot5_force); the
 software sees encoders and measured motor currents only. The simulator's truth scores it
 (grasp_scoring). `--seed N`: the robot (its hardware errors) and the trials' draws.
+
+`--balance` (issue 8, `grasp_balance_harness`): the standard bucket (0.2032 m, 1.88 kg,
+friction 0.8) with the drawn offsets, grasped by the robot balancing on its wheels; target
+success >= 80 %; adds the base's drift (truth, horizontal, from where the grasp started)
+while probing and overall, and falls. `--no-load-feedforward`: without the sensed-load
+feed-forward into the balance controller. Pass `--json results/grasp_balance.json --plots
+results/grasp_balance` to keep the stand-mode results.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import multiprocessing
@@ -33,12 +41,28 @@ MAX_OFFSET_M = 0.03
 CURRENT_LIMIT_FRACTION = 2.0
 
 
+BALANCE_TARGETS = {"success_rate": 0.80}
+STANDARD_BUCKET = {"diameter_m": 0.2032, "mass_kg": 1.88, "friction": 0.8}
+
+
 @dataclass(frozen=True)
 class _Task:
     seed: int
     index: int
     spec: object
     gains_path: str | None
+    balance: bool = False
+    load_feedforward: bool = True
+
+
+def _extra_args(extra):
+    parser = argparse.ArgumentParser(prog="scripts/experiment grasp", add_help=False)
+    parser.add_argument("--balance", action="store_true")
+    parser.add_argument("--no-load-feedforward", action="store_true")
+    args, unknown = parser.parse_known_args(list(extra))
+    if unknown:
+        raise SystemExit(f"grasp: unknown options {unknown}")
+    return args
 
 
 def draw_buckets(seed: int, trials: int) -> list:
@@ -94,6 +118,12 @@ def _run_task(task: _Task):
     from ubot5_experiments.grasp_harness import run_trial
 
     gains, estimator_gains = _gains(task.gains_path)
+    if task.balance:
+        from ubot5_experiments.grasp_balance_harness import run_balancing_trial
+
+        return task.index, run_balancing_trial(task.seed, task.spec, None, compliance_config(),
+                                               gains, estimator_gains,
+                                               load_feedforward=task.load_feedforward)
     log = run_trial(task.seed, task.spec, None, compliance_config(), gains, estimator_gains)
     return task.index, log
 
@@ -136,6 +166,10 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     trials = options.trials or (QUICK_TRIALS if options.quick else DEFAULT_TRIALS)
     specs = draw_buckets(options.seed, trials)
     gains_path = _gains_path(options, progress)
+    extra = _extra_args(options.extra)
+    if extra.balance:
+        return _run_balancing(options, progress, specs, gains_path,
+                              not extra.no_load_feedforward)
     progress.log(f"{trials} trials on robot seed {options.seed}, {options.jobs} job(s); gains "
                  f"{gains_path or 'nominal'}")
     tasks = [_Task(options.seed, i, spec, gains_path) for i, spec in enumerate(specs)]
@@ -223,3 +257,75 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
                       "needs [N]", "probes", "final eps", "disp [cm]", "normal err [deg]",
                       "peak F [N]", "lift [cm]", "slip [mm]", "success", "reason"),
         table_rows=rows, artifacts=artifacts, notes=notes)
+
+
+def _run_balancing(options, progress, drawn, gains_path, load_feedforward):
+    """The standard bucket at the drawn offsets, grasped while balancing."""
+    from ubot5_experiments.grasp_harness import BucketSpec
+    from ubot5_experiments.grasp_scoring import PROBING, score_trial
+
+    out = options.plots_dir
+    specs = [BucketSpec(offset_xy_m=d.offset_xy_m, **STANDARD_BUCKET) for d in drawn]
+    trials = len(specs)
+    progress.log(f"{trials} trials balancing, robot seed {options.seed}, load feed-forward "
+                 f"{'on' if load_feedforward else 'off'}, {options.jobs} job(s)")
+    tasks = [_Task(options.seed, i, spec, gains_path, True, load_feedforward)
+             for i, spec in enumerate(specs)]
+    scores = [None] * trials
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(max(1, min(options.jobs, trials))) as pool:
+        for done, (index, log) in enumerate(pool.imap_unordered(_run_task, tasks), 1):
+            score = {"fell": log.fell, "offset_m": float(np.hypot(*log.spec.offset_xy_m))}
+            if len(log.samples.get("t", ())):
+                score.update({k: v for k, v in score_trial(log).items()
+                              if k != "normal_errors"})
+                drift = np.linalg.norm(log.base["drift"][:, :2], axis=1)
+                probing = np.array([p in PROBING for p in log.samples["phase"]])
+                score["probing_drift_m"] = float(drift[probing].max()) if probing.any() else 0.0
+                score["max_drift_m"] = float(drift.max())
+                score["pitch_range_deg"] = [float(np.degrees(log.base["pitch"].min())),
+                                            float(np.degrees(log.base["pitch"].max()))]
+            score["success"] = bool(score.get("success", False)) and not log.fell
+            scores[index] = score
+            progress.update("trials", done, trials,
+                            f"#{index}: {'ok' if score['success'] else 'FAIL'} "
+                            f"({'fell, ' if log.fell else ''}{score.get('reason') or 'held'}, "
+                            f"drift {100 * score.get('max_drift_m', math.nan):.1f} cm, "
+                            f"{log.wall_s:.0f} s)")
+    successes = sum(s["success"] for s in scores)
+    metrics = {
+        "mode": "balance", "trials": trials, "successes": successes,
+        "success_rate": successes / trials, "falls": sum(s["fell"] for s in scores),
+        "load_feedforward": load_feedforward,
+        "median_probing_drift_m": _median([s.get("probing_drift_m") for s in scores]),
+        "max_probing_drift_m": max(s.get("probing_drift_m", 0.0) for s in scores),
+        "median_max_drift_m": _median([s.get("max_drift_m") for s in scores]),
+        "max_drift_m": max(s.get("max_drift_m", 0.0) for s in scores),
+        "median_probes": _median([s.get("probes") for s in scores]),
+        "median_lift_m": _median([s.get("lift_m") for s in scores]),
+        "median_object_displacement_m": _median([s.get("displacement_m") for s in scores]),
+        "robot_seed": options.seed, "gains": gains_path or "nominal",
+        "bucket": STANDARD_BUCKET, "targets": BALANCE_TARGETS,
+    }
+    metrics["targets_met"] = {"success_rate": metrics["success_rate"]
+                              >= BALANCE_TARGETS["success_rate"], "falls": metrics["falls"] == 0}
+    (out / "trials.json").write_text(json.dumps(scores, indent=2))
+
+    def cm(value):
+        return f"{100 * value:.1f}" if value is not None and math.isfinite(value) else "-"
+
+    rows = [(i, cm(s["offset_m"]), s.get("probes", "-"), cm(s.get("probing_drift_m")),
+             cm(s.get("max_drift_m")), cm(s.get("lift_m")), "yes" if s["fell"] else "no",
+             "yes" if s["success"] else "no", s.get("reason") or ("held" if s["success"]
+                                                                  else "-"))
+            for i, s in enumerate(scores)]
+    notes = [f"balancing: success {successes}/{trials} = {100 * metrics['success_rate']:.0f} % "
+             f"(target >= 80 %), falls {metrics['falls']}; base drift while probing median "
+             f"{cm(metrics['median_probing_drift_m'])} cm, max "
+             f"{cm(metrics['max_probing_drift_m'])} cm; over the whole grasp median "
+             f"{cm(metrics['median_max_drift_m'])} cm, max {cm(metrics['max_drift_m'])} cm"]
+    return ExperimentResult(
+        metrics=metrics,
+        table_header=("trial", "offset [cm]", "probes", "probing drift [cm]",
+                      "max drift [cm]", "lift [cm]", "fell", "success", "reason"),
+        table_rows=rows, artifacts=[out / "trials.json"], notes=notes)

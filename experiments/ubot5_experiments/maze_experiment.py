@@ -12,10 +12,16 @@ per trial and an animated GIF of the first one in the plots directory.
 Targets over 20 mazes: success >= 95 %, median path ratio <= 2.0, 0 body collisions, mean
 peak contact force <= 10 N. `--jobs` up to 2 (processes); maze seeds are
 1000 * seed + trial.
+
+`--balance`: the same mazes with the robot balancing on its two wheels (the balance
+controller core tracks the navigator's twist; issue 8); adds `falls` (a fall ends the trial).
+Pass `--json results/maze_balance.json --plots results/maze_balance` to keep the drive-mode
+results.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import multiprocessing
@@ -38,7 +44,7 @@ def _trial(args):
     import sys
 
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    maze_seed, time_limit_s, plots_dir, animate = args
+    maze_seed, time_limit_s, plots_dir, animate, balance = args
     from pathlib import Path
 
     from ubot5_planner.occupancy_grid import GridGeometry
@@ -47,7 +53,7 @@ def _trial(args):
     from ubot5_experiments.maze.closed_loop import TrialSettings, run_trial
     from ubot5_experiments.maze.pictures import trial_animation, trial_figure
 
-    settings = TrialSettings(time_limit_s=time_limit_s)
+    settings = TrialSettings(time_limit_s=time_limit_s, balance=balance)
 
     def report(now, state, bumps):
         print(f"  maze {maze_seed}: t = {now:.0f} s, {state}, {bumps} bumps", file=sys.stderr,
@@ -72,11 +78,23 @@ def _trial(args):
                "peak_raw_contact_force_n": result.peak_raw_contact_force_n,
                "odometry_error_m": result.odometry_error_m,
                "solve_ms_median": result.solve_ms_median, "message": result.message,
+               "falls": result.falls,
                "figure": str(figure), "gif": str(gif) if gif else None}
     return summary
 
 
+def _extra_args(extra):
+    parser = argparse.ArgumentParser(prog="scripts/experiment maze", add_help=False)
+    parser.add_argument("--balance", action="store_true",
+                        help="balancing on two wheels instead of drive mode (issue 8)")
+    args, unknown = parser.parse_known_args(list(extra))
+    if unknown:
+        raise SystemExit(f"maze: unknown options {unknown}")
+    return args
+
+
 def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
+    balance = _extra_args(options.extra).balance
     trials = options.trials or (QUICK_TRIALS if options.quick else DEFAULT_TRIALS)
     jobs = max(1, min(options.jobs, 2))
     if options.jobs > 2:
@@ -84,7 +102,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     time_limit = QUICK_TIME_LIMIT_S if options.quick else TIME_LIMIT_S
     seeds = [1000 * options.seed + k for k in range(trials)]
     plots = options.plots_dir
-    tasks = [(s, time_limit, str(plots), k == 0) for k, s in enumerate(seeds)]
+    tasks = [(s, time_limit, str(plots), k == 0, balance) for k, s in enumerate(seeds)]
+    progress.log(f"maze: {trials} mazes, {'balancing' if balance else 'drive mode'}")
     results = []
     plots.mkdir(parents=True, exist_ok=True)
     log = plots / "trials.jsonl"  # one line per finished trial, for long runs
@@ -121,6 +140,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "median_odometry_error_m": statistics.median(r["odometry_error_m"] for r in results),
         "median_solve_ms": statistics.median(r["solve_ms_median"] for r in results),
         "time_limit_s": time_limit, "maze_seeds": seeds, "per_trial": results,
+        "mode": "balance" if balance else "drive",
+        "falls": int(sum(r["falls"] for r in results)),
     }
     rows = [(r["seed"], "yes" if r["success"] else r["state"], f"{r['time_s']:.0f}",
              f"{r['path_ratio']:.2f}", r["bumps"], r["body_collisions"],
@@ -129,7 +150,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     notes = [f"success {len(successes)}/{trials} (target >= 95 %), median path ratio "
              f"{metrics['median_path_ratio']:.2f} (<= 2.0), body collisions "
              f"{metrics['body_collisions']} (0), mean peak contact force "
-             f"{metrics['mean_peak_contact_force_n']:.1f} N (<= 10 N)"]
+             f"{metrics['mean_peak_contact_force_n']:.1f} N (<= 10 N)"
+             + (f", falls {metrics['falls']} (0)" if balance else "")]
     artifacts = [plots / f"maze_{s}.png" for s in seeds] + ([plots / gifs[0].split("/")[-1]]
                                                             if gifs else [])
     return ExperimentResult(metrics=metrics,

@@ -11,6 +11,11 @@ end-effector, as the spring force K d, feeds the contact detector (ubot5_force c
 odometry pose. At `navigator_rate_hz` the navigator (planner inside) turns the odometry
 pose into a body twist for the wheels. The truth (base pose, contact forces) is read only by
 `TruthRecorder`, for scoring.
+
+`balance=True` (`scripts/experiment maze --balance`): the simulator in balance mode and the
+balance controller core (experiments' `BalancingRobot`: IMU and encoders in, wheel currents
+out, 500 Hz) takes the navigator's twist instead of the drive-mode wheel servos; a fall ends
+the trial (state "fallen").
 """
 
 from __future__ import annotations
@@ -41,6 +46,7 @@ class TrialSettings:
     settle_s: float = 1.5
     grid_cells: int = 75
     snapshot_period_s: float = 1.0
+    balance: bool = False  # on two wheels, the balance controller tracking the twist
 
 
 @dataclass
@@ -65,6 +71,7 @@ class TrialResult:
     known_labels: np.ndarray | None = None
     final_path: np.ndarray | None = None
     message: str = ""
+    falls: int = 0
 
     @property
     def path_ratio(self) -> float:
@@ -142,8 +149,16 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
     settings = settings or TrialSettings()
     maze = generate_maze(seed)
     posture = bumper_posture()
-    sim = Ubot5Simulator(SimConfig(physics_rate_hz=PHYSICS_RATE_HZ, mode="drive", seed=seed,
-                                   initial_positions_rad=posture))
+    if settings.balance:
+        from ubot5_experiments.balance_harness import BalancingRobot
+
+        base = _BalancingBase(BalancingRobot(seed, physics_rate_hz=PHYSICS_RATE_HZ,
+                                             initial_positions_rad=posture))
+    else:
+        base = _DriveBase(Ubot5Simulator(SimConfig(physics_rate_hz=PHYSICS_RATE_HZ,
+                                                   mode="drive", seed=seed,
+                                                   initial_positions_rad=posture)))
+    sim = base.sim
     chunk = int(round(PHYSICS_RATE_HZ / SAMPLE_RATE_HZ))
     try:
         sim.spawn_walls(list(maze.segments), maze.thickness_m, maze.height_m)
@@ -154,7 +169,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         index = {name: i for i, name in enumerate(sim.joint_names)}
         arm_idx = {arm: [index[n] for n in ctl.joint_names] for arm, ctl in arms.items()}
         sim.command_positions(list(posture), list(posture.values()))
-        sim.step(int(settings.settle_s / sim.dt_s))
+        base.settle(settings.settle_s)
         for ctl in arms.values():
             ctl.set_mode("compliant")
         detector = ContactDetector(settings.contact_on_threshold_n,
@@ -203,7 +218,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                                          arm)
             if k % nav_every == 0:
                 out = navigator.update(now, pose())
-                sim.command_base_velocity(out.linear_m_s, out.angular_rad_s)
+                base.command_twist(out.linear_m_s, out.angular_rad_s)
                 if navigator.state in ("arrived", "no_path", "stopped", "error"):
                     break
                 if now >= next_snapshot:
@@ -214,7 +229,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                     progress(now, navigator.state, navigator.stats.bumps)
             if now >= settings.time_limit_s:
                 break
-            sim.step(chunk)
+            if not base.step(chunk):
+                break
             truth.sample()
             if k % nav_every == 0:
                 odom_path.append(pose()[:2])
@@ -230,7 +246,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         snapshots.append((sim.time_s - t0, pose(), planner.grid.labels.copy(),
                           guide.path_m.copy(), truth.path[-1]))
         return TrialResult(
-            seed=seed, success=bool(success), state=navigator.state,
+            seed=seed, success=bool(success) and not base.fallen,
+            state="fallen" if base.fallen else navigator.state, falls=int(base.fallen),
             time_s=sim.time_s - t0, driven_m=driven, shortest_m=shortest_path_m(maze),
             bumps=navigator.stats.bumps, body_collisions=truth.collision_events,
             body_collision_links=sorted(truth.collision_links),
@@ -243,3 +260,43 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             message=navigator.message)
     finally:
         sim.close()
+
+
+class _DriveBase:
+    """Drive mode: the twist goes to the wheel velocity servos."""
+
+    fallen = False
+
+    def __init__(self, sim):
+        self.sim = sim
+
+    def settle(self, seconds: float) -> None:
+        self.sim.step(int(seconds / self.sim.dt_s))
+
+    def command_twist(self, linear_m_s: float, angular_rad_s: float) -> None:
+        self.sim.command_base_velocity(linear_m_s, angular_rad_s)
+
+    def step(self, physics_steps: int) -> bool:
+        self.sim.step(physics_steps)
+        return True
+
+
+class _BalancingBase:
+    """Balance mode: the balance controller tracks the twist; one sample = one control
+    period. False from `step` once the robot fell (declared by the controller or true)."""
+
+    def __init__(self, robot):
+        self.robot = robot
+        self.sim = robot.sim
+        self.fallen = False
+
+    def settle(self, seconds: float) -> None:
+        self.fallen = not self.robot.run(seconds)
+
+    def command_twist(self, linear_m_s: float, angular_rad_s: float) -> None:
+        self.robot.controller.command_twist(linear_m_s, angular_rad_s)
+
+    def step(self, physics_steps: int) -> bool:
+        out = self.robot.period()
+        self.fallen = self.fallen or out.fallen or self.robot.truly_fallen()
+        return not self.fallen

@@ -16,6 +16,7 @@ balance_node:
     torque_tolerance_nm: 1.5
     position_integral_tolerance_m_s: 0.3  # integral of x - x_ref: finds unmodelled loads
     max_integral_lean_rad: 0.3
+    max_load_lean_rad: 0.3       # bound of the sensed-load feed-forward lean [rad] (core only)
     yaw_tolerance_rad: 0.2
     yaw_rate_tolerance_rad_s: 0.5
     yaw_torque_tolerance_nm: 0.5

@@ -217,3 +217,32 @@ def test_numpy_discretisation_and_riccati_match_scipy(model):
     q, r = np.diag([11.0, 400.0, 11.0, 4.0, 11.0]), np.array([[0.44]])
     np.testing.assert_allclose(solve_dare(a_d, b_d, q, r),
                                scipy_linalg.solve_discrete_are(a_d, b_d, q, r), rtol=1e-7)
+
+
+def test_load_feedforward_statics(model):
+    """A sensed load's feed-forward is the static equilibrium: no net moment about the
+    wheels' floor contact (gravity on the body at the lean, plus the load's) and the ground
+    force that cancels the load's horizontal force. A weight ahead of the axle leans the
+    robot back; a push backward at the hands leans it forward, the wheels pushing forward."""
+    ctl = BalanceController(model, K_NM_PER_A, ETA)
+    p = model.parameters()
+    assert ctl.load_feedforward(p) == (0.0, 0.0)
+    weight_n, ahead_m = 18.4, 0.3
+    ctl.set_load_feedforward(0.0, ahead_m * weight_n)  # moment about y of a weight ahead
+    torque, lean = ctl.load_feedforward(p)
+    assert torque == 0.0 and lean < 0.0
+    gravity_moment = p.body_mass_kg * 9.81 * p.com_distance_m * math.sin(lean)
+    assert gravity_moment + ahead_m * weight_n == pytest.approx(0.0, abs=1e-9)
+    push_n, height_m = -10.0, 0.45  # backward on the hands, 0.45 m above the axle
+    ctl.set_load_feedforward(push_n, height_m * push_n)
+    torque, lean = ctl.load_feedforward(p)
+    assert lean > 0.0 and torque == pytest.approx(-p.wheel_radius_m * push_n)
+    gravity_moment = p.body_mass_kg * 9.81 * p.com_distance_m * math.sin(lean)
+    assert gravity_moment + (height_m + p.wheel_radius_m) * push_n == pytest.approx(0.0,
+                                                                                   abs=1e-9)
+    ctl.set_load_feedforward(0.0, 1e4)  # beyond any lean: bounded
+    assert ctl.load_feedforward(p)[1] == -BalanceConfig().max_load_lean_rad
+    with pytest.raises(BalanceControllerError):
+        ctl.set_load_feedforward(math.nan, 0.0)
+    ctl.reset()
+    assert ctl.load_feedforward(p) == (0.0, 0.0)

@@ -255,6 +255,15 @@ class ArmComplianceController:
         except ValueError as exc:
             raise ComplianceError(str(exc)) from exc
 
+    def set_gravity_base(self, gravity_base_m_s2) -> None:
+        """Gravity in base_link axes [m/s^2] (default (0, 0, -9.81)): on a pitching base the
+        model's gravity torques follow the base's tilt (e.g. from the IMU)."""
+        try:
+            self.model.set_gravity(gravity_base_m_s2)
+            self._reference_model.set_gravity(gravity_base_m_s2)
+        except ValueError as exc:
+            raise ComplianceError(str(exc)) from exc
+
     # -- commands --------------------------------------------------------------------------
     @property
     def requested_mode(self) -> str:

@@ -21,6 +21,10 @@ Per control period (500 Hz by default):
   4. wheel currents from the torques through the nominal motor model (eq. 2.1 where the
      motor drives the wheel, 2.2 where the wheel back-drives the motor), pitch first when
      the current limit is reached;
+  4b. optional: a sensed load (`set_load_feedforward`: the horizontal force and the moment
+     about the axle of the forces on the hands, gravity-aligned, e.g. from the force
+     estimator) adds its static lean and wheel torque to the feed-forward, so the robot does
+     not first roll until the integral finds them;
   5. fall detection: beyond `fall_pitch_rad` from the equilibrium for `fall_time_s` the
      controller declares a fall and commands 0 A until `reset()`.
 
@@ -56,6 +60,7 @@ class BalanceConfig:
     torque_tolerance_nm: float = 1.5
     position_integral_tolerance_m_s: float = 0.3
     max_integral_lean_rad: float = 0.3
+    max_load_lean_rad: float = 0.3  # bound of the sensed-load feed-forward lean
     yaw_tolerance_rad: float = 0.2
     yaw_rate_tolerance_rad_s: float = 0.5
     yaw_torque_tolerance_nm: float = 0.5
@@ -267,6 +272,29 @@ class BalanceController:
         self._forward_acceleration = 0.0
         self._integral_m_s = 0.0
         self._was_saturated = False
+        self._load = (0.0, 0.0)
+
+    def set_load_feedforward(self, horizontal_force_n: float, moment_about_axle_nm: float
+                             ) -> None:
+        """External forces on the body the robot senses (a load in the hands, a push), in
+        gravity-aligned axes: their total forward force [N] and their moment about the axle
+        [N m] (positive pitching forward). Statically they need the wheel torque -r F and a
+        lean d with m g l sin d = -(moment + r F) (the moment about the wheels' floor
+        contact), both fed forward until the next call; (0, 0) switches it off."""
+        if not (math.isfinite(horizontal_force_n) and math.isfinite(moment_about_axle_nm)):
+            raise BalanceControllerError("load feed-forward: NaN/Inf rejected")
+        self._load = (float(horizontal_force_n), float(moment_about_axle_nm))
+
+    def load_feedforward(self, params: PendulumParameters) -> tuple[float, float]:
+        """(wheel torque [N m], lean [rad]) of the sensed load for a posture's pendulum."""
+        force, moment = self._load
+        if force == 0.0 and moment == 0.0:
+            return 0.0, 0.0
+        r = params.wheel_radius_m
+        ratio = -(moment + r * force) / (params.body_mass_kg * 9.81 * params.com_distance_m)
+        lean = math.asin(max(-1.0, min(1.0, ratio)))
+        bound = self.config.max_load_lean_rad
+        return -r * force, max(-bound, min(bound, lean))
 
     def command_twist(self, linear_m_s: float, angular_rad_s: float) -> None:
         """The body twist to track (cmd_vel); clipped to the configured maxima."""
@@ -348,6 +376,9 @@ class BalanceController:
                                       yaw + c.max_yaw_error_rad))
 
         torque_ff, lean_ff = acceleration_feedforward(p, acceleration_ref)
+        torque_load, lean_load = self.load_feedforward(p)
+        torque_ff += torque_load
+        lean_ff += lean_load
         error = np.array([x - self._x_ref, lean - lean_ff, speed - self._speed_ref, pitch_rate,
                           self._integral_m_s])
         total = torque_ff - float(g.pitch_gain @ error)

@@ -62,6 +62,7 @@ CONFIG_DESCRIPTIONS = {
     "torque_tolerance_nm": "LQR: acceptable total wheel torque [N m]",
     "position_integral_tolerance_m_s": "LQR: acceptable integral of the position error [m s]",
     "max_integral_lean_rad": "the position integral may lean the robot this far [rad]",
+    "max_load_lean_rad": "bound of the sensed-load feed-forward lean (in-process) [rad]",
     "yaw_tolerance_rad": "LQR: acceptable yaw error [rad]",
     "yaw_rate_tolerance_rad_s": "LQR: acceptable turn-rate error [rad/s]",
     "yaw_torque_tolerance_nm": "LQR: acceptable differential wheel torque [N m]",

@@ -1,0 +1,273 @@
+"""One grasp trial while balancing (issue 8): the simulator core in `balance` mode with a bucket
+on a pedestal, the balance controller core (`BalancingRobot`, IMU and encoders in, wheel
+currents out), both arms' compliance controller cores, the force estimator core and the grasp
+state machine, as in `grasp_harness` (the stand-mode trial, whose classes this reuses).
+
+What the robot's software does in addition to the stand-mode grasp, from its own sensors:
+- the base's tilt from the IMU (ubot5_force `TiltEstimator`, wheel-encoder acceleration
+  removed) gives gravity in base axes to the force estimator and the compliance controllers
+  (`gravity_from_tilt`), and the goal's object centre (given level, as an operator would)
+  in the tilting base frame;
+- the balance controller holds its position (no twist commanded: its LQR and integral keep
+  the axle at its reference while the probes push);
+- `load_feedforward`: from the start of the lift on, the change of the sensed hand forces
+  since the lift began, rotated into the gravity-aligned frame, with the end-effector
+  positions, gives the horizontal force and the moment about the axle that
+  `BalanceController.set_load_feedforward` turns into the static lean and wheel torque the
+  object's weight needs, so the base does not first roll until the position integral finds
+  them. The hand forces (`load_source`): "spring" (default), the compliance controllers'
+  own spring and profile forces (encoders and the commanded springs: what the arms apply,
+  quasi-statically minus the force on the hands); "estimator", the current-based force
+  estimator (filtered). The latter is measured and documented, not used: under the squeeze
+  it reads 50-60 N inward and +15-19 N upward on hands that carry a 1.88 kg bucket (gearbox
+  efficiency band and stiction at twice the rated currents; the stand-mode grasp uses it
+  for force normals only), and fed forward it tips the robot over. Only the change since
+  the lift began: the balance controller's integral has already absorbed whatever pushed on
+  the hands before.
+
+Truth (scoring only): the bucket, the end-effectors and the base's drift are recorded in the
+world axes relative to the axle's position when the grasp started; the bucket centre at each
+probe is also given in the true base frame for the normal errors.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ubot5_experiments.grasp_harness import (
+    ARMS,
+    BUCKET_HEIGHT_M,
+    LOG_EVERY,
+    MACHINE_EVERY,
+    PEDESTAL_TOP_M,
+    BucketSpec,
+    TrialLog,
+    _Software,
+    _Truth,
+)
+
+SETTLE_S = 2.0  # balancing in the ready posture before the bucket appears
+GRAVITY_UPDATE_RAD = 0.002  # re-evaluate the models' gravity beyond this tilt change
+LOAD_PHASES = ("lift", "hold")  # the sensed load is fed forward in these phases
+# The fed-forward load is low-passed: the hands' springs deflect when the base pitches, so
+# an unfiltered load closes a fast positive loop (lean -> deflection -> load -> lean).
+LOAD_TIME_CONSTANT_S = 1.0
+
+
+def hold_config():
+    """The balance controller holding its position for a grasp: the LQR's position and
+    position-integral tolerances tightened from 0.3 m / 0.3 m s (driving) to a few cm."""
+    from ubot5_driver.balance_controller import BalanceConfig
+
+    return BalanceConfig(position_tolerance_m=HOLD_POSITION_TOLERANCE_M,
+                         position_integral_tolerance_m_s=HOLD_INTEGRAL_TOLERANCE_M_S)
+
+
+HOLD_POSITION_TOLERANCE_M = 0.03
+HOLD_INTEGRAL_TOLERANCE_M_S = 0.03
+
+
+@dataclass
+class BalanceTrialLog(TrialLog):
+    fell: bool = False
+    fall_time_s: float | None = None
+    base: dict = field(default_factory=dict)  # 50 Hz: "drift" (3,), "pitch" true [rad]
+
+
+def _rotation_z(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class _TiltedSoftware(_Software):
+    """The stand-mode software plus the base's tilt from the IMU."""
+
+    def __init__(self, sim, compliance_config, gains, estimator_gains, wheel_radius_m,
+                 gravity_from_tilt: bool):
+        from ubot5_force.tilt_estimator import TiltEstimator
+
+        super().__init__(sim, compliance_config, gains, estimator_gains)
+        self.tilt = TiltEstimator(wheel_radius_m=wheel_radius_m)
+        self.gravity_from_tilt = gravity_from_tilt
+        self._gravity_tilt = (0.0, 0.0)
+        self._imu_stamp = None
+        self._wheels = [sim.joint_names.index(n) for n in ("left_wheel_joint",
+                                                           "right_wheel_joint")]
+
+    def sense_tilt(self, t_s: float, imu, wheel_rates) -> None:
+        from ubot5_force.gravity_frame import gravity_in_base_m_s2
+
+        dt = None if self._imu_stamp is None else t_s - self._imu_stamp
+        self._imu_stamp = t_s
+        e = self.tilt.update(imu.angular_velocity_rad_s, imu.linear_acceleration_m_s2, dt,
+                             mean_wheel_rate_rad_s=float(np.mean(wheel_rates)))
+        if self.gravity_from_tilt and max(abs(e.roll_rad - self._gravity_tilt[0]),
+                                          abs(e.pitch_rad - self._gravity_tilt[1])
+                                          ) > GRAVITY_UPDATE_RAD:
+            g = gravity_in_base_m_s2(e.roll_rad, e.pitch_rad)
+            self.estimator.set_gravity_base(g)
+            for ctl in self.controllers.values():
+                ctl.set_gravity_base(g)
+            self._gravity_tilt = (e.roll_rad, e.pitch_rad)
+
+    def rotation_stabilized(self) -> np.ndarray:
+        from ubot5_force.gravity_frame import rotation_stabilized_from_base
+
+        e = self.tilt.estimate
+        return rotation_stabilized_from_base(e.roll_rad, e.pitch_rad)
+
+    def load(self, source: str = "spring") -> tuple[float, float]:
+        """(forward force [N], moment about the axle [N m]) of the sensed forces on the
+        hands, gravity-aligned (see the module docstring for `source`)."""
+        rotation = self.rotation_stabilized()
+        force_total, moment = 0.0, 0.0
+        for arm in ARMS:
+            if arm not in self.commands:
+                continue
+            command = self.commands[arm]
+            if source == "spring":
+                force = -(np.asarray(command.spring_force_n, dtype=float)
+                          + np.asarray(command.profile_force_n, dtype=float))
+            else:
+                force = self.force_n[arm]
+            if force is None:
+                continue
+            f = rotation @ force
+            p = rotation @ self.commands[arm].endpoint_position_m
+            force_total += f[0]
+            moment += p[2] * f[0] - p[0] * f[2]
+        return force_total, moment
+
+
+def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_config=None,
+                        gains=None, estimator_gains=None, timeout_s: float = 150.0,
+                        load_feedforward: bool = True, load_source: str = "spring",
+                        gravity_from_tilt: bool = True,
+                        position_hold: bool = True, progress=None) -> BalanceTrialLog:
+    """One grasp of one bucket by the balancing robot `seed`; the log keeps truth apart."""
+    from ubot5_grasp.grasp_machine import REASON_LIMITS, GraspGoal, GraspMachine
+    from ubot5_grasp.ready_posture import load_ready_posture
+    from ubot5_sim.pybullet_world import STAND_CLEARANCE_M
+
+    from ubot5_experiments.balance_harness import BalancingRobot
+
+    wall0 = time.monotonic()
+    ready = load_ready_posture()
+    robot = BalancingRobot(seed, config=hold_config() if position_hold else None,
+                           initial_positions_rad=ready)
+    sim = robot.sim
+    log = BalanceTrialLog(spec=spec, records=[], outcome=None)
+    try:
+        robot.command_arms(ready)
+        if not robot.run(SETTLE_S):
+            log.fell, log.fall_time_s = True, sim.time_s
+            return log
+        origin = robot.base_position_m().copy()  # the axle, world
+        to_world = _rotation_z(robot.base_yaw_rad())
+        nominal = spec.nominal_center_xy_m()
+        true_xy = nominal + np.asarray(spec.offset_xy_m, dtype=float)
+        pedestal_top = PEDESTAL_TOP_M - STAND_CLEARANCE_M  # the same height above the axle
+        bucket_world = origin + to_world @ np.array([true_xy[0], true_xy[1], 0.0])
+        name = sim.spawn_bucket(spec.diameter_m, BUCKET_HEIGHT_M, spec.mass_kg, spec.friction,
+                                (bucket_world[0], bucket_world[1], pedestal_top))
+        truth = _Truth(sim, name)
+        software = _TiltedSoftware(sim, compliance_config, gains, estimator_gains,
+                                   robot.model.parameters().wheel_radius_m, gravity_from_tilt)
+        wheels = robot._wheel_idx
+
+        def period() -> bool:
+            out = robot.period()
+            _, qd = sim.joint_state()
+            software.sense_tilt(sim.time_s, robot.last_imu, qd[wheels])
+            software.control_cycle(sim.time_s)
+            return not (out.fallen or robot.truly_fallen())
+
+        for _ in range(100):  # 0.2 s: the arms' controllers take over the ready posture
+            if not period():
+                log.fell, log.fall_time_s = True, sim.time_s
+                return log
+        machine = GraspMachine(settings)
+        # The operator gives the bucket level (gravity-aligned); the software puts it in the
+        # tilting base frame with its own tilt estimate.
+        axle_height = robot.model.parameters().wheel_radius_m
+        center_level = np.array([nominal[0], nominal[1],
+                                 pedestal_top + BUCKET_HEIGHT_M / 2 - axle_height])
+        center_base = software.rotation_stabilized().T @ center_level
+        machine.start(GraspGoal(object_center_m=center_base,
+                                object_height_m=BUCKET_HEIGHT_M), sim.time_s)
+        keys = ("t", "phase", "bucket", "left_true", "right_true", "left_eq", "right_eq",
+                "left_x", "right_x", "left_force", "right_force", "left_current",
+                "right_current", "left_limit", "right_limit", "bucket_force")
+        log.samples = {k: [] for k in keys}
+        log.base = {"drift": [], "pitch": [], "lean_ff": []}
+        world_rel = to_world.T  # world offsets -> the start's heading (x forward)
+        cycle = 0
+        load_reference = None
+        load_filtered = np.zeros(2)
+        t_end = sim.time_s + timeout_s
+        outcome = None
+        while sim.time_s < t_end and outcome is None:
+            if not period():
+                log.fell, log.fall_time_s = True, sim.time_s
+                break
+            cycle += 1
+            if cycle % MACHINE_EVERY == 0:
+                software.estimate_forces(sim.time_s)
+                if load_feedforward and machine.phase in LOAD_PHASES:
+                    load = np.array(software.load(load_source))
+                    if load_reference is None:
+                        load_reference, load_filtered = load, np.zeros(2)
+                    alpha = MACHINE_EVERY / (500.0 * LOAD_TIME_CONSTANT_S)
+                    load_filtered += alpha * (load - load_reference - load_filtered)
+                    robot.controller.set_load_feedforward(*load_filtered)
+                elif load_reference is not None:
+                    robot.controller.set_load_feedforward(0.0, 0.0)
+                    load_reference = None
+                out = machine.step(sim.time_s, software.sense())
+                error = software.carry_out(sim.time_s, out.orders)
+                if error is not None:
+                    machine.cancel(REASON_LIMITS, error)
+                if out.phase_changed:
+                    log.events.append((sim.time_s, machine.phase))
+                if out.record is not None:
+                    log.records.append(out.record)
+                    position, orientation = sim.world.base_pose()
+                    rotation = np.array(sim.world._p.getMatrixFromQuaternion(
+                        orientation)).reshape(3, 3)
+                    log.truth_at_record.append(rotation.T @ (truth.bucket_position_m()
+                                                             - position))
+                if out.outcome is not None:
+                    outcome = out.outcome
+            if cycle % LOG_EVERY == 0:
+                s = log.samples
+                s["t"].append(sim.time_s)
+                s["phase"].append(machine.phase)
+                s["bucket"].append(world_rel @ (truth.bucket_position_m() - origin))
+                force, links = truth.robot_force_on_bucket_n()
+                s["bucket_force"].append(world_rel @ force)
+                log.touching.update(links)
+                for arm in ARMS:
+                    s[f"{arm}_true"].append(world_rel @ (truth.end_effector_m(arm) - origin))
+                    c = software.commands[arm]
+                    s[f"{arm}_eq"].append(c.equilibrium_m.copy())
+                    s[f"{arm}_x"].append(c.endpoint_position_m.copy())
+                    s[f"{arm}_force"].append(truth.contact_force_n(arm))
+                    current = c.currents_a if c.currents_a is not None else np.full(4, np.nan)
+                    s[f"{arm}_current"].append(np.asarray(current, float).copy())
+                    s[f"{arm}_limit"].append(np.asarray(c.current_limit_a, float).copy())
+                log.base["drift"].append(world_rel @ (robot.base_position_m() - origin))
+                log.base["pitch"].append(robot.true_pitch_rad())
+                log.base["lean_ff"].append(robot.controller.load_feedforward(
+                    robot.controller.gains.params)[1])
+            if progress is not None and cycle % 2500 == 0:
+                progress(sim.time_s, machine.phase, len(log.records))
+        log.outcome = outcome
+        log.wall_s = time.monotonic() - wall0
+        log.samples = {k: (v if k == "phase" else np.asarray(v)) for k, v in log.samples.items()}
+        log.base = {k: np.asarray(v) for k, v in log.base.items()}
+        return log
+    finally:
+        sim.close()
