@@ -33,9 +33,12 @@ def table_6_1(logs) -> str:
                          f"{record.theta_deg[1]:.0f} | {record.epsilon:.3f} | {force_eps} | "
                          f"{moved:.1f} |")
         outcome = log.outcome
+        if outcome is None:
+            said = "timeout"
+        else:
+            said = ": ".join(part for part in (outcome.reason, outcome.message) if part)
         lines += ["", f"Outcome: {'success' if outcome and outcome.success else 'failure'}"
-                  f" ({outcome.reason if outcome else 'timeout'}: "
-                  f"{outcome.message if outcome else ''})", ""]
+                  f" ({said})", ""]
     return "\n".join(lines) + "\n"
 
 
