@@ -10,9 +10,12 @@ software sees encoders and measured motor currents only. The simulator's truth s
 `--balance` (issue 8, `grasp_balance_harness`): the standard bucket (0.2032 m, 1.88 kg,
 friction 0.8) with the drawn offsets, grasped by the robot balancing on its wheels; target
 success >= 80 %; adds the base's drift (truth, horizontal, from where the grasp started)
-while probing and overall, and falls. `--no-load-feedforward`: without the sensed-load
-feed-forward into the balance controller. Pass `--json results/grasp_balance.json --plots
-results/grasp_balance` to keep the stand-mode results.
+while probing and overall, falls, and whether the robot leant on the bucket's pedestal (a
+robot propped up by the pedestal is not balancing: no success). `--load-model
+payload|feedforward|off`: how the sensed load enters the balance controller (default
+payload: a point mass at the hands in its model; see `grasp_balance_harness`). Pass
+`--json results/grasp_balance.json --plots results/grasp_balance` to keep the stand-mode
+results.
 """
 
 from __future__ import annotations
@@ -52,13 +55,14 @@ class _Task:
     spec: object
     gains_path: str | None
     balance: bool = False
-    load_feedforward: bool = True
+    load_model: str = "payload"
 
 
 def _extra_args(extra):
     parser = argparse.ArgumentParser(prog="scripts/experiment grasp", add_help=False)
     parser.add_argument("--balance", action="store_true")
-    parser.add_argument("--no-load-feedforward", action="store_true")
+    parser.add_argument("--load-model", choices=("payload", "feedforward", "off"),
+                        default="payload")
     args, unknown = parser.parse_known_args(list(extra))
     if unknown:
         raise SystemExit(f"grasp: unknown options {unknown}")
@@ -123,7 +127,7 @@ def _run_task(task: _Task):
 
         return task.index, run_balancing_trial(task.seed, task.spec, None, compliance_config(),
                                                gains, estimator_gains,
-                                               load_feedforward=task.load_feedforward)
+                                               load_model=task.load_model)
     log = run_trial(task.seed, task.spec, None, compliance_config(), gains, estimator_gains)
     return task.index, log
 
@@ -168,8 +172,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     gains_path = _gains_path(options, progress)
     extra = _extra_args(options.extra)
     if extra.balance:
-        return _run_balancing(options, progress, specs, gains_path,
-                              not extra.no_load_feedforward)
+        return _run_balancing(options, progress, specs, gains_path, extra.load_model)
     progress.log(f"{trials} trials on robot seed {options.seed}, {options.jobs} job(s); gains "
                  f"{gains_path or 'nominal'}")
     tasks = [_Task(options.seed, i, spec, gains_path) for i, spec in enumerate(specs)]
@@ -259,7 +262,10 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         table_rows=rows, artifacts=artifacts, notes=notes)
 
 
-def _run_balancing(options, progress, drawn, gains_path, load_feedforward):
+PEDESTAL_CONTACT_N = 1.0  # the robot touching the pedestal harder than this leant on it
+
+
+def _run_balancing(options, progress, drawn, gains_path, load_model):
     """The standard bucket at the drawn offsets, grasped while balancing."""
     from ubot5_experiments.grasp_harness import BucketSpec
     from ubot5_experiments.grasp_scoring import PROBING, score_trial
@@ -267,9 +273,9 @@ def _run_balancing(options, progress, drawn, gains_path, load_feedforward):
     out = options.plots_dir
     specs = [BucketSpec(offset_xy_m=d.offset_xy_m, **STANDARD_BUCKET) for d in drawn]
     trials = len(specs)
-    progress.log(f"{trials} trials balancing, robot seed {options.seed}, load feed-forward "
-                 f"{'on' if load_feedforward else 'off'}, {options.jobs} job(s)")
-    tasks = [_Task(options.seed, i, spec, gains_path, True, load_feedforward)
+    progress.log(f"{trials} trials balancing, robot seed {options.seed}, load model "
+                 f"{load_model}, {options.jobs} job(s)")
+    tasks = [_Task(options.seed, i, spec, gains_path, True, load_model)
              for i, spec in enumerate(specs)]
     scores = [None] * trials
     context = multiprocessing.get_context("spawn")
@@ -285,18 +291,27 @@ def _run_balancing(options, progress, drawn, gains_path, load_feedforward):
                 score["max_drift_m"] = float(drift.max())
                 score["pitch_range_deg"] = [float(np.degrees(log.base["pitch"].min())),
                                             float(np.degrees(log.base["pitch"].max()))]
-            score["success"] = bool(score.get("success", False)) and not log.fell
+                score["peak_pedestal_force_n"] = float(log.base["pedestal_force"].max())
+                score["max_payload_kg"] = float(log.base["payload_kg"].max())
+                score["saturated_fraction"] = float(log.base["saturated"].mean())
+            score["leant_on_pedestal"] = (score.get("peak_pedestal_force_n", 0.0)
+                                          > PEDESTAL_CONTACT_N)
+            score["success"] = (bool(score.get("success", False)) and not log.fell
+                                and not score["leant_on_pedestal"])
             scores[index] = score
             progress.update("trials", done, trials,
                             f"#{index}: {'ok' if score['success'] else 'FAIL'} "
-                            f"({'fell, ' if log.fell else ''}{score.get('reason') or 'held'}, "
+                            f"({'fell, ' if log.fell else ''}"
+                            f"{'leant on the pedestal, ' if score['leant_on_pedestal'] else ''}"
+                            f"{score.get('reason') or 'held'}, "
                             f"drift {100 * score.get('max_drift_m', math.nan):.1f} cm, "
                             f"{log.wall_s:.0f} s)")
     successes = sum(s["success"] for s in scores)
     metrics = {
         "mode": "balance", "trials": trials, "successes": successes,
         "success_rate": successes / trials, "falls": sum(s["fell"] for s in scores),
-        "load_feedforward": load_feedforward,
+        "leant_on_pedestal": sum(s["leant_on_pedestal"] for s in scores),
+        "load_model": load_model,
         "median_probing_drift_m": _median([s.get("probing_drift_m") for s in scores]),
         "max_probing_drift_m": max(s.get("probing_drift_m", 0.0) for s in scores),
         "median_max_drift_m": _median([s.get("max_drift_m") for s in scores]),
@@ -315,17 +330,22 @@ def _run_balancing(options, progress, drawn, gains_path, load_feedforward):
         return f"{100 * value:.1f}" if value is not None and math.isfinite(value) else "-"
 
     rows = [(i, cm(s["offset_m"]), s.get("probes", "-"), cm(s.get("probing_drift_m")),
-             cm(s.get("max_drift_m")), cm(s.get("lift_m")), "yes" if s["fell"] else "no",
+             cm(s.get("max_drift_m")), cm(s.get("lift_m")),
+             "-" if s.get("slip_m") is None or not math.isfinite(s["slip_m"])
+             else f"{1000 * s['slip_m']:.1f}",
+             "yes" if s["fell"] else "no", "yes" if s["leant_on_pedestal"] else "no",
              "yes" if s["success"] else "no", s.get("reason") or ("held" if s["success"]
                                                                   else "-"))
             for i, s in enumerate(scores)]
     notes = [f"balancing: success {successes}/{trials} = {100 * metrics['success_rate']:.0f} % "
-             f"(target >= 80 %), falls {metrics['falls']}; base drift while probing median "
+             f"(target >= 80 %), falls {metrics['falls']}, leant on the pedestal "
+             f"{metrics['leant_on_pedestal']}; base drift while probing median "
              f"{cm(metrics['median_probing_drift_m'])} cm, max "
              f"{cm(metrics['max_probing_drift_m'])} cm; over the whole grasp median "
              f"{cm(metrics['median_max_drift_m'])} cm, max {cm(metrics['max_drift_m'])} cm"]
     return ExperimentResult(
         metrics=metrics,
         table_header=("trial", "offset [cm]", "probes", "probing drift [cm]",
-                      "max drift [cm]", "lift [cm]", "fell", "success", "reason"),
+                      "max drift [cm]", "lift [cm]", "slip [mm]", "fell", "leant on pedestal",
+                      "success", "reason"),
         table_rows=rows, artifacts=[out / "trials.json"], notes=notes)

@@ -10,20 +10,30 @@ What the robot's software does in addition to the stand-mode grasp, from its own
   in the tilting base frame;
 - the balance controller holds its position (no twist commanded: its LQR and integral keep
   the axle at its reference while the probes push);
-- `load_feedforward`: from the start of the lift on, the change of the sensed hand forces
-  since the lift began, rotated into the gravity-aligned frame, with the end-effector
-  positions, gives the horizontal force and the moment about the axle that
-  `BalanceController.set_load_feedforward` turns into the static lean and wheel torque the
-  object's weight needs, so the base does not first roll until the position integral finds
-  them. The hand forces (`load_source`): "spring" (default), the compliance controllers'
-  own spring and profile forces (encoders and the commanded springs: what the arms apply,
-  quasi-statically minus the force on the hands); "estimator", the current-based force
-  estimator (filtered). The latter is measured and documented, not used: under the squeeze
-  it reads 50-60 N inward and +15-19 N upward on hands that carry a 1.88 kg bucket (gearbox
-  efficiency band and stiction at twice the rated currents; the stand-mode grasp uses it
-  for force normals only), and fed forward it tips the robot over. Only the change since
-  the lift began: the balance controller's integral has already absorbed whatever pushed on
-  the hands before.
+- `load_model="payload"` (default): from the start of the lift on, the weight the hands
+  took up since (the compliance springs' vertical forces, gravity-aligned; ubot5_driver
+  `PayloadEstimator`, low-passed at 0.3 s) is a point mass at the hands in the balance
+  controller's pendulum (`BalanceController.set_payload`): the equilibrium and the gains
+  include the held object, so the robot leans back as the weight comes on;
+- tethered phases: while the hands squeeze and lift an object that still stands on its
+  pedestal, the robot is tied to the pedestal through its arms' springs. The position
+  reference is moved to where the axle is when the squeeze and the lift begin and the
+  position integral is frozen from the squeeze until the hold: an integral winding up against
+  the tether stored wheel torque that threw the robot forward at lift-off;
+- the lift is slower than in the stand (`BALANCE_LIFT_SPEED_M_S`), so the weight comes on
+  over seconds, not 0.3 s;
+- `load_model="feedforward"` (the earlier attempt): from the start of the lift on, the
+  change of the sensed hand forces since the lift began, rotated into the gravity-aligned
+  frame, with the end-effector positions, gives the horizontal force and the moment about
+  the axle that `BalanceController.set_load_feedforward` turns into the static lean and
+  wheel torque the object's weight needs (low-passed at 1 s). The hand forces
+  (`load_source`): "spring" (default), the compliance controllers' own spring and profile
+  forces (encoders and the commanded springs: what the arms apply, quasi-statically minus
+  the force on the hands); "estimator", the current-based force estimator (filtered). The
+  latter is measured and documented, not used: under the squeeze it reads 50-60 N inward
+  and +15-19 N upward on hands that carry a 1.88 kg bucket (gearbox efficiency band and
+  stiction at twice the rated currents; the stand-mode grasp uses it for force normals
+  only), and fed forward it tips the robot over. `load_model="off"`: neither.
 
 Truth (scoring only): the bucket, the end-effectors and the base's drift are recorded in the
 world axes relative to the axle's position when the grasp started; the bucket centre at each
@@ -51,7 +61,12 @@ from ubot5_experiments.grasp_harness import (
 
 SETTLE_S = 2.0  # balancing in the ready posture before the bucket appears
 GRAVITY_UPDATE_RAD = 0.002  # re-evaluate the models' gravity beyond this tilt change
-LOAD_PHASES = ("lift", "hold")  # the sensed load is fed forward in these phases
+LOAD_PHASES = ("lift", "hold", "holding")  # the sensed load is used in these phases
+TETHERED_PHASES = ("squeeze", "lift")  # the integral is frozen in these phases
+LOAD_MODELS = ("payload", "feedforward", "off")
+BALANCE_LIFT_SPEED_M_S = 0.02  # the stand's grasp lifts at 0.05 m/s
+BALANCE_LIFT_TIMEOUT_S = 20.0
+PAYLOAD_TIME_CONSTANT_S = 0.3
 # The fed-forward load is low-passed: the hands' springs deflect when the base pitches, so
 # an unfiltered load closes a fast positive loop (lean -> deflection -> load -> lean).
 LOAD_TIME_CONSTANT_S = 1.0
@@ -74,7 +89,20 @@ HOLD_INTEGRAL_TOLERANCE_M_S = 0.03
 class BalanceTrialLog(TrialLog):
     fell: bool = False
     fall_time_s: float | None = None
-    base: dict = field(default_factory=dict)  # 50 Hz: "drift" (3,), "pitch" true [rad]
+    # 50 Hz: "drift" (3,), "pitch" true [rad], "equilibrium" the controller's [rad],
+    # "lean_ff" [rad], "payload_kg", "currents" (2,) wheel [A], "saturated",
+    # "pedestal_force" the robot's contact force on the pedestal (truth) [N]
+    base: dict = field(default_factory=dict)
+
+
+def balance_settings(settings=None):
+    """The grasp machine's settings for the balancing robot: the stand's, lifting slower."""
+    import dataclasses
+
+    from ubot5_grasp.grasp_settings import GraspSettings
+
+    return dataclasses.replace(settings or GraspSettings(), lift_speed_m_s=BALANCE_LIFT_SPEED_M_S,
+                               lift_timeout_s=BALANCE_LIFT_TIMEOUT_S)
 
 
 def _rotation_z(yaw: float) -> np.ndarray:
@@ -141,19 +169,48 @@ class _TiltedSoftware(_Software):
             moment += p[2] * f[0] - p[0] * f[2]
         return force_total, moment
 
+    def hand_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        """(arms, 3) spring-sensed forces on the hands, gravity-aligned [N], and (arms, 3)
+        the hands in the base frame [m]."""
+        rotation = self.rotation_stabilized()
+        forces, positions = [], []
+        for arm in ARMS:
+            command = self.commands.get(arm)
+            if command is None:
+                continue
+            force = -(np.asarray(command.spring_force_n, dtype=float)
+                      + np.asarray(command.profile_force_n, dtype=float))
+            forces.append(rotation @ force)
+            positions.append(np.asarray(command.endpoint_position_m, dtype=float))
+        return np.array(forces).reshape(-1, 3), np.array(positions).reshape(-1, 3)
+
+
+def _pedestal_force_n(sim, name: str) -> float:
+    """The robot's contact normal force on the bucket's pedestal (truth) [N]."""
+    bodies = sim.world._objects[name]
+    if len(bodies) < 2:
+        return 0.0
+    return float(sum(c[9] for c in sim.world._p.getContactPoints(bodyA=sim.world.robot_id,
+                                                                   bodyB=bodies[1])))
+
 
 def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_config=None,
                         gains=None, estimator_gains=None, timeout_s: float = 150.0,
-                        load_feedforward: bool = True, load_source: str = "spring",
+                        load_model: str = "payload", load_source: str = "spring",
                         gravity_from_tilt: bool = True,
                         position_hold: bool = True, progress=None) -> BalanceTrialLog:
-    """One grasp of one bucket by the balancing robot `seed`; the log keeps truth apart."""
+    """One grasp of one bucket by the balancing robot `seed`; the log keeps truth apart.
+    `settings`: the grasp machine's (default `balance_settings()`)."""
+    from ubot5_driver.payload_estimator import PayloadEstimator
     from ubot5_grasp.grasp_machine import REASON_LIMITS, GraspGoal, GraspMachine
     from ubot5_grasp.ready_posture import load_ready_posture
     from ubot5_sim.pybullet_world import STAND_CLEARANCE_M
 
     from ubot5_experiments.balance_harness import BalancingRobot
 
+    if load_model not in LOAD_MODELS:
+        raise ValueError(f"load_model must be one of {LOAD_MODELS}, got {load_model!r}")
+    settings = settings or balance_settings()
     wall0 = time.monotonic()
     ready = load_ready_posture()
     robot = BalancingRobot(seed, config=hold_config() if position_hold else None,
@@ -202,7 +259,11 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                 "left_x", "right_x", "left_force", "right_force", "left_current",
                 "right_current", "left_limit", "right_limit", "bucket_force")
         log.samples = {k: [] for k in keys}
-        log.base = {"drift": [], "pitch": [], "lean_ff": []}
+        log.base = {k: [] for k in ("drift", "pitch", "equilibrium", "lean_ff", "payload_kg",
+                                    "currents", "saturated", "pedestal_force")}
+        payload = PayloadEstimator(PAYLOAD_TIME_CONSTANT_S)
+        controller = robot.controller
+        phase = machine.phase
         world_rel = to_world.T  # world offsets -> the start's heading (x forward)
         cycle = 0
         load_reference = None
@@ -216,7 +277,17 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
             cycle += 1
             if cycle % MACHINE_EVERY == 0:
                 software.estimate_forces(sim.time_s)
-                if load_feedforward and machine.phase in LOAD_PHASES:
+                if load_model == "payload":
+                    if machine.phase in LOAD_PHASES:
+                        if not payload.active:
+                            payload.start()
+                        estimate = payload.update(MACHINE_EVERY / 500.0,
+                                                  *software.hand_forces())
+                        controller.set_payload(estimate.mass_kg, estimate.position_base_m)
+                    elif payload.active:
+                        payload.stop()
+                        controller.set_payload(0.0)
+                elif load_model == "feedforward" and machine.phase in LOAD_PHASES:
                     load = np.array(software.load(load_source))
                     if load_reference is None:
                         load_reference, load_filtered = load, np.zeros(2)
@@ -227,6 +298,11 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                     robot.controller.set_load_feedforward(0.0, 0.0)
                     load_reference = None
                 out = machine.step(sim.time_s, software.sense())
+                if machine.phase != phase:
+                    phase = machine.phase
+                    if phase in TETHERED_PHASES:
+                        controller.hold_position_here()
+                    controller.freeze_integral(phase in TETHERED_PHASES)
                 error = software.carry_out(sim.time_s, out.orders)
                 if error is not None:
                     machine.cancel(REASON_LIMITS, error)
@@ -260,8 +336,15 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                     s[f"{arm}_limit"].append(np.asarray(c.current_limit_a, float).copy())
                 log.base["drift"].append(world_rel @ (robot.base_position_m() - origin))
                 log.base["pitch"].append(robot.true_pitch_rad())
-                log.base["lean_ff"].append(robot.controller.load_feedforward(
-                    robot.controller.gains.params)[1])
+                log.base["lean_ff"].append(controller.load_feedforward(
+                    controller.gains.params)[1])
+                log.base["equilibrium"].append(controller.gains.params.equilibrium_pitch_rad)
+                log.base["payload_kg"].append(0.0 if controller.payload is None
+                                              else controller.payload.mass_kg)
+                last = robot.last
+                log.base["currents"].append(np.asarray(last.currents_a, float).copy())
+                log.base["saturated"].append(bool(last.saturated))
+                log.base["pedestal_force"].append(_pedestal_force_n(sim, name))
             if progress is not None and cycle % 2500 == 0:
                 progress(sim.time_s, machine.phase, len(log.records))
         log.outcome = outcome

@@ -246,3 +246,82 @@ def test_load_feedforward_statics(model):
         ctl.set_load_feedforward(math.nan, 0.0)
     ctl.reset()
     assert ctl.load_feedforward(p) == (0.0, 0.0)
+
+
+def test_a_payload_re_derives_the_equilibrium_and_stable_gains(model):
+    from ubot5_driver.balance_model import Payload
+
+    ctl = BalanceController(model, K_NM_PER_A, ETA)
+    rest = ctl.gains.params.equilibrium_pitch_rad
+    assert ctl.set_payload(1.88, (0.35, 0.0, 0.35))
+    expected = model.parameters({}, Payload(1.88, (0.35, 0.0, 0.35)))
+    np.testing.assert_allclose(ctl.gains.params.body_com_base_m, expected.body_com_base_m)
+    assert ctl.gains.params.equilibrium_pitch_rad < rest - math.radians(4)
+    assert np.all(np.abs(ctl.gains.pitch_closed_loop_poles) < 1.0)
+    assert not ctl.set_payload(1.89, (0.355, 0.0, 0.35))  # within the tolerances
+    assert ctl.set_posture({"left_arm_tilt_joint": 0.5})  # the payload stays in the model
+    assert ctl.gains.params.body_mass_kg == pytest.approx(
+        model.parameters().body_mass_kg + 1.88)
+    assert ctl.set_payload(0.0)
+    assert ctl.payload is None
+    assert ctl.gains.params.body_mass_kg == pytest.approx(model.parameters().body_mass_kg)
+    with pytest.raises(BalanceControllerError):
+        ctl.set_payload(math.nan, (0.3, 0.0, 0.3))
+
+
+def test_a_weight_taken_up_slowly_leans_the_robot_back_with_the_payload_model(model):
+    """The pendulum plant carrying the true combined body (body + 1.88 kg at the hands)
+    while the controller's model gets the payload ramped in: the robot stays up, ends at
+    the combined equilibrium and near its position; without the payload the integral (frozen
+    here) cannot find the lean and the robot drifts off."""
+    from ubot5_driver.balance_model import Payload
+
+    loaded = model.parameters(payload=Payload(1.88, (0.35, 0.0, 0.35)))
+    results = {}
+    for use_payload in (True, False):
+        ctl = BalanceController(model, K_NM_PER_A, ETA)
+        ctl.freeze_integral(True)
+        plant = _Pendulum(loaded, model.parameters().equilibrium_pitch_rad)
+        plant.lean = model.parameters().equilibrium_pitch_rad - loaded.equilibrium_pitch_rad
+        dt = ctl.dt_s
+        for n in range(round(6.0 / dt)):
+            # The plant is the loaded pendulum from the start, the weight's moment ramped on
+            # over 3 s as an external moment until it is all there.
+            share = min(1.0, n * dt / 3.0)
+            if use_payload:
+                ctl.set_payload(1.88 * share, (0.35, 0.0, 0.35))
+            out = ctl.step(*plant.sensors())
+            moment = (1.0 - share) * 1.88 * 9.81 * 0.35 * math.cos(plant.pitch)
+            plant.advance(float(np.sum(out.torques_nm)), dt, 0.0)
+            plant.lean_rate -= moment / (loaded.body_pitch_inertia_kg_m2
+                                         + loaded.body_mass_kg * loaded.com_distance_m**2) * dt
+            if out.fallen:
+                break
+        results[use_payload] = (out.fallen, plant.lean, plant.x)
+    fallen, lean, x = results[True]
+    assert not fallen
+    assert abs(lean) < math.radians(1.0)
+    assert abs(x) < 0.1
+    assert results[False][0] or abs(results[False][2]) > 2 * abs(x)
+
+
+def test_hold_position_here_and_freeze_integral(model):
+    ctl = BalanceController(model, K_NM_PER_A, ETA)
+    p = ctl.gains.params
+    plant = _Pendulum(p, p.equilibrium_pitch_rad)
+    plant.x = 0.0
+    _run(ctl, plant, 0.1)
+    plant.x += 0.05  # moved 5 cm (pushed, or leant on something)
+    ctl.hold_position_here()
+    out = ctl.step(*plant.sensors())
+    assert abs(out.position_error_m) < 1e-3
+    ctl.freeze_integral(True)
+    before = ctl._integral_m_s
+    plant.x += 0.05
+    for _ in range(50):
+        ctl.step(*plant.sensors())
+    assert ctl._integral_m_s == before
+    ctl.freeze_integral(False)
+    for _ in range(50):
+        ctl.step(*plant.sensors())
+    assert ctl._integral_m_s > before

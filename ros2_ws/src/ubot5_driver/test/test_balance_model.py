@@ -95,3 +95,25 @@ def test_bad_postures_rejected(model):
         model.parameters({"tail_joint": 0.1})
     with pytest.raises(BalanceModelError, match="NaN"):
         model.parameters({"left_arm_tilt_joint": float("nan")})
+
+
+def test_a_payload_at_the_hands_moves_the_centre_of_mass_and_the_equilibrium(model):
+    """1.88 kg at 0.35 m ahead, 0.35 m up: the combined centre of mass by hand, the
+    equilibrium leans back by several degrees and the inertias grow."""
+    from ubot5_driver.balance_model import Payload
+
+    rest = model.parameters()
+    held = model.parameters(payload=Payload(1.88, (0.35, 0.0, 0.35)))
+    expected = ((rest.body_mass_kg * rest.body_com_base_m + 1.88 * np.array([0.35, 0.0, 0.35]))
+                / (rest.body_mass_kg + 1.88))
+    assert held.body_mass_kg == pytest.approx(rest.body_mass_kg + 1.88)
+    np.testing.assert_allclose(held.body_com_base_m, expected, atol=1e-12)
+    assert held.equilibrium_pitch_rad == pytest.approx(-math.atan2(expected[0], expected[2]))
+    assert held.equilibrium_pitch_rad < rest.equilibrium_pitch_rad - math.radians(4)
+    assert held.yaw_inertia_kg_m2 > rest.yaw_inertia_kg_m2
+    empty = model.parameters(payload=Payload(0.0, (0.35, 0.0, 0.35)))
+    np.testing.assert_allclose(empty.body_com_base_m, rest.body_com_base_m)
+    with pytest.raises(BalanceModelError):
+        Payload(-1.0, (0.0, 0.0, 0.0))
+    with pytest.raises(BalanceModelError):
+        Payload(1.0, (0.0, math.nan, 0.0))

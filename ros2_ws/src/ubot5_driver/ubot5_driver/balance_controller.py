@@ -25,6 +25,13 @@ Per control period (500 Hz by default):
      about the axle of the forces on the hands, gravity-aligned, e.g. from the force
      estimator) adds its static lean and wheel torque to the feed-forward, so the robot does
      not first roll until the integral finds them;
+  4c. optional: a held object (`set_payload`: its sensed mass at the hands) becomes part of
+     the pendulum's body: the equilibrium (the combined centre of mass above the axle) and
+     the gains are re-derived with it, so the robot leans back under a weight ahead of the
+     axle as the weight comes on. `hold_position_here` moves the position reference to where
+     the axle is and `freeze_integral` stops the position integral: while the hands hold an
+     object that still stands on a support the robot is tethered to it and an integral
+     would wind up against the tether (and throw the robot when the object lifts off);
   5. fall detection: beyond `fall_pitch_rad` from the equilibrium for `fall_time_s` the
      controller declares a fall and commands 0 A until `reset()`.
 
@@ -39,7 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ubot5_driver.balance_model import BalanceModel, PendulumParameters
+from ubot5_driver.balance_model import BalanceModel, Payload, PendulumParameters
 from ubot5_driver.pitch_estimator import PitchEstimator
 
 
@@ -84,6 +91,8 @@ class BalanceConfig:
     estimator_correction_gain_1_s: float = 2.0
     estimator_bias_gain_1_s2: float = 0.5
     posture_tolerance_rad: float = 0.01  # re-derive model and gains beyond this change
+    payload_mass_tolerance_kg: float = 0.03  # ... or a payload mass change beyond this
+    payload_position_tolerance_m: float = 0.01  # ... or a payload move beyond this
 
     def __post_init__(self):
         for name, value in self.__dict__.items():
@@ -238,6 +247,7 @@ class BalanceController:
         self.estimator = PitchEstimator(self.config.estimator_correction_gain_1_s,
                                         self.config.estimator_bias_gain_1_s2)
         self._posture: dict[str, float] = {}
+        self._payload: Payload | None = None
         self.gains = design_gains(model.parameters(), self.config)
         self.reset()
 
@@ -249,11 +259,44 @@ class BalanceController:
                       for name, value in positions_rad.items() if name in self.model.joint_names)
         if not changed:
             return False
-        params = self.model.parameters(positions_rad)
-        self.gains = design_gains(params, self.config)
-        self._posture = {n: float(v) for n, v in positions_rad.items()
-                         if n in self.model.joint_names}
+        posture = {n: float(v) for n, v in positions_rad.items() if n in self.model.joint_names}
+        self.gains = design_gains(self.model.parameters(posture, self._payload), self.config)
+        self._posture = posture
         return True
+
+    def set_payload(self, mass_kg: float, position_base_m=(0.0, 0.0, 0.0)) -> bool:
+        """A held object: its mass [kg] (0 drops it) as a point at `position_base_m` (base_link)
+        [m]. Re-derives the pendulum and the gains when the mass changed by more than
+        `payload_mass_tolerance_kg` or the point moved by more than
+        `payload_position_tolerance_m` since the last re-derivation; True when it did."""
+        position = _vector(position_base_m, 3, "payload position [m]")
+        if not (math.isfinite(mass_kg) and mass_kg >= 0.0):
+            raise BalanceControllerError(f"payload mass must be finite and >= 0, got {mass_kg}")
+        old = self._payload or Payload(0.0, (0.0, 0.0, 0.0))
+        c = self.config
+        moved = np.linalg.norm(position - np.asarray(old.position_base_m))
+        if (abs(mass_kg - old.mass_kg) <= c.payload_mass_tolerance_kg
+                and (moved <= c.payload_position_tolerance_m or mass_kg == 0.0)):
+            return False
+        self._payload = Payload(float(mass_kg), tuple(position)) if mass_kg > 0.0 else None
+        self.gains = design_gains(self.model.parameters(self._posture, self._payload), c)
+        return True
+
+    @property
+    def payload(self) -> Payload | None:
+        return self._payload
+
+    def hold_position_here(self) -> None:
+        """Take the axle's present position as the reference (speed reference and
+        commanded twist to 0): what the robot leant against before does not pull it back."""
+        self._x_ref = None
+        self._speed_ref = 0.0
+        self._acceleration_ref = 0.0
+        self._command = (0.0, self._command[1])
+
+    def freeze_integral(self, frozen: bool) -> None:
+        """Stop (True) or resume (False) the position integral; its lean is kept."""
+        self._integral_frozen = bool(frozen)
 
     # State -------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -262,7 +305,7 @@ class BalanceController:
         self.fallen = False
         self._beyond_s = 0.0
         self._x_ref = None
-        self._yaw_ref = 0.0
+        self._yaw_ref = None
         self._speed_ref = 0.0
         self._acceleration_ref = 0.0
         self._turn_ref = 0.0
@@ -272,6 +315,7 @@ class BalanceController:
         self._forward_acceleration = 0.0
         self._integral_m_s = 0.0
         self._was_saturated = False
+        self._integral_frozen = False
         self._load = (0.0, 0.0)
 
     def set_load_feedforward(self, horizontal_force_n: float, moment_about_axle_nm: float
@@ -362,12 +406,14 @@ class BalanceController:
                                         c.max_angular_acceleration_rad_s2 * dt))
         acceleration_ref = self._acceleration_ref
         if self._x_ref is None:
-            self._x_ref, self._yaw_ref = x, yaw
+            self._x_ref = x
+            if self._yaw_ref is None:
+                self._yaw_ref = yaw
         self._x_ref += self._speed_ref * dt
         self._yaw_ref += self._turn_ref * dt
         self._x_ref = float(np.clip(self._x_ref, x - c.max_position_error_m,
                                     x + c.max_position_error_m))
-        if not self._was_saturated:
+        if not (self._was_saturated or self._integral_frozen):
             self._integral_m_s += (x - self._x_ref) * dt
             k_z, k_d = g.pitch_gain[4], g.pitch_gain[1]
             bound = abs(k_d * c.max_integral_lean_rad / k_z) if k_z != 0 else 0.0

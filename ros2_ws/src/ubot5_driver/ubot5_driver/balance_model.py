@@ -13,6 +13,8 @@ Lagrangian linearised at the equilibrium is
 
 with M, l, I_b the body's mass, centre-of-mass distance from the axle and pitch inertia about
 its centre of mass, m_w and J_w the wheels' total mass and spin inertia and r their radius.
+A held object (`Payload`: its sensed mass as a point at the hands, in base_link) is part
+of the body: it moves the centre of mass (and so the equilibrium) and adds to the inertias.
 Yaw (rate w [rad/s]) obeys I_yaw w' = (tau_right - tau_left) s / (2 r) with s the wheel
 separation. Pitch is positive leaning forward (REP 103: rotation about +y).
 
@@ -35,6 +37,22 @@ WHEEL_JOINTS = ("left_wheel_joint", "right_wheel_joint")
 
 class BalanceModelError(ValueError):
     """A description the model cannot use, or a bad posture (unknown joint, NaN)."""
+
+
+@dataclass(frozen=True)
+class Payload:
+    """A held object as a point mass: mass [kg] at `position_base_m` (base_link, the axle)
+    [m], e.g. the weight the hands carry over the point between them."""
+
+    mass_kg: float
+    position_base_m: tuple[float, float, float]
+
+    def __post_init__(self):
+        position = np.asarray(self.position_base_m, dtype=float)
+        if position.shape != (3,) or not np.all(np.isfinite(position)):
+            raise BalanceModelError("payload position: 3 finite values [m] needed")
+        if not (math.isfinite(self.mass_kg) and self.mass_kg >= 0.0):
+            raise BalanceModelError(f"payload mass must be finite and >= 0, got {self.mass_kg}")
 
 
 @dataclass(frozen=True)
@@ -119,8 +137,10 @@ class BalanceModel:
         self.wheel_spin_inertia_kg_m2 = float(sum(w.inertia[1, 1] for w in wheels))
         self.joint_names = tuple(self.model.names[j] for j in range(1, self.model.njoints))
 
-    def parameters(self, positions_rad: Mapping[str, float] | None = None) -> PendulumParameters:
-        """The pendulum for a posture: joint name -> angle [rad] (others at 0; wheels ignored)."""
+    def parameters(self, positions_rad: Mapping[str, float] | None = None,
+                   payload: Payload | None = None) -> PendulumParameters:
+        """The pendulum for a posture: joint name -> angle [rad] (others at 0; wheels ignored),
+        with a held `payload` as part of the body."""
         q = pin.neutral(self.model)
         for name, value in (positions_rad or {}).items():
             if name in WHEEL_JOINTS:
@@ -141,6 +161,11 @@ class BalanceModel:
             whole += inertia
             if j not in self._wheel_ids:
                 body += inertia
+        if payload is not None and payload.mass_kg > 0.0:
+            point = pin.Inertia(float(payload.mass_kg),
+                                np.asarray(payload.position_base_m, dtype=float), np.zeros((3, 3)))
+            body += point
+            whole += point
         com = np.array(body.lever)
         # Yaw: the whole robot's inertia about the vertical through the axle centre, plus the
         # wheels' spin seen from the turning body (each turns at w s / (2 r)).
