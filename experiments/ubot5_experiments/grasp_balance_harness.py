@@ -20,6 +20,12 @@ What the robot's software does in addition to the stand-mode grasp, from its own
   reference is moved to where the axle is when the squeeze and the lift begin and the
   position integral is frozen from the squeeze until the hold: an integral winding up against
   the tether stored wheel torque that threw the robot forward at lift-off;
+- `level_frame` (default on): from the squeeze on, the grasp machine sees and commands the
+  hands in the base frame as it was tilted when the squeeze began, kept level with the
+  IMU's tilt (its equilibrium targets re-sent every step, rotated): a base leaning back no
+  longer raises the hands against an object still on its pedestal (which fed the leaning
+  back: more spring force, more sensed load, more lean), the lift is measured against
+  gravity, and the held object stays where the machine put it while the base pitches;
 - the lift is slower than in the stand (`BALANCE_LIFT_SPEED_M_S`), so the weight comes on
   over seconds, not 0.3 s;
 - `load_model="feedforward"` (the earlier attempt): from the start of the lift on, the
@@ -63,10 +69,15 @@ SETTLE_S = 2.0  # balancing in the ready posture before the bucket appears
 GRAVITY_UPDATE_RAD = 0.002  # re-evaluate the models' gravity beyond this tilt change
 LOAD_PHASES = ("lift", "hold", "holding")  # the sensed load is used in these phases
 TETHERED_PHASES = ("squeeze", "lift")  # the integral is frozen in these phases
+# The grasp machine works in the level frame (see `_TiltedSoftware.level_frame`) from the
+# squeeze on, while it holds the object.
+LEVEL_PHASES = ("squeeze", "lift", "hold", "holding", "set_down")
 LOAD_MODELS = ("payload", "feedforward", "off")
 BALANCE_LIFT_SPEED_M_S = 0.02  # the stand's grasp lifts at 0.05 m/s
 BALANCE_LIFT_TIMEOUT_S = 20.0
 PAYLOAD_TIME_CONSTANT_S = 0.3
+REBASE_WHEN_TETHERED = False
+CARRY_PHASES = ("squeeze", "lift", "hold", "holding", "set_down")
 # The fed-forward load is low-passed: the hands' springs deflect when the base pitches, so
 # an unfiltered load closes a fast positive loop (lean -> deflection -> load -> lean).
 LOAD_TIME_CONSTANT_S = 1.0
@@ -141,6 +152,68 @@ class _TiltedSoftware(_Software):
                 ctl.set_gravity_base(g)
             self._gravity_tilt = (e.roll_rad, e.pitch_rad)
 
+    def level_frame(self, on: bool) -> None:
+        """On: from now on the grasp machine's points and vectors are in the base frame as it
+        is tilted now (the base frame at this tilt, kept level as the base pitches), and the
+        last equilibrium target is re-sent every step, rotated with the tilt; off: the
+        (tilting) base frame again."""
+        self._frame0 = self.rotation_stabilized() if on else None
+        self._level_targets = {}
+
+    @property
+    def level_active(self) -> bool:
+        return getattr(self, "_frame0", None) is not None
+
+    def _base_to_machine(self) -> np.ndarray | None:
+        frame0 = getattr(self, "_frame0", None)
+        return None if frame0 is None else frame0.T @ self.rotation_stabilized()
+
+    def sense(self) -> dict:
+        import dataclasses
+
+        sensed = super().sense()
+        m = self._base_to_machine()
+        if m is None:
+            return sensed
+        return {arm: dataclasses.replace(
+            a, endpoint_m=m @ a.endpoint_m, equilibrium_m=m @ a.equilibrium_m,
+            spring_force_n=m @ a.spring_force_n,
+            force_n=None if a.force_n is None else m @ a.force_n) for arm, a in sensed.items()}
+
+    def carry_out(self, t_s: float, orders: dict) -> str | None:
+        import dataclasses
+
+        from ubot5_driver.arm_compliance import ComplianceError
+
+        m = self._base_to_machine()
+        if m is None:
+            return super().carry_out(t_s, orders)
+        rotated = {}
+        for arm, order in orders.items():
+            changes = {}
+            if order.equilibrium_target_m is not None:
+                self._level_targets[arm] = np.asarray(order.equilibrium_target_m, float).copy()
+                changes["equilibrium_target_m"] = m.T @ self._level_targets[arm]
+            if order.endpoint_target_m is not None:
+                self._level_targets.pop(arm, None)
+                changes["endpoint_target_m"] = m.T @ np.asarray(order.endpoint_target_m, float)
+            if order.push is not None:
+                changes["push"] = dataclasses.replace(order.push,
+                                                      direction=m.T @ order.push.direction)
+            rotated[arm] = dataclasses.replace(order, **changes)
+        error = super().carry_out(t_s, rotated)
+        for arm, target in self._level_targets.items():
+            order = rotated.get(arm)
+            if order is not None and order.equilibrium_target_m is not None:
+                continue
+            if self.commands.get(arm) is None or self.commands[arm].mode != "compliant":
+                continue
+            try:
+                self.controllers[arm].set_equilibrium_target(m.T @ target)
+            except ComplianceError as exc:
+                return f"{arm} arm: {exc}"
+        return error
+
     def rotation_stabilized(self) -> np.ndarray:
         from ubot5_force.gravity_frame import rotation_stabilized_from_base
 
@@ -198,7 +271,9 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                         gains=None, estimator_gains=None, timeout_s: float = 150.0,
                         load_model: str = "payload", load_source: str = "spring",
                         gravity_from_tilt: bool = True,
-                        position_hold: bool = True, progress=None) -> BalanceTrialLog:
+                        position_hold: bool = True, level_frame: bool = True,
+                        carry_config=None,
+                        progress=None) -> BalanceTrialLog:
     """One grasp of one bucket by the balancing robot `seed`; the log keeps truth apart.
     `settings`: the grasp machine's (default `balance_settings()`)."""
     from ubot5_driver.payload_estimator import PayloadEstimator
@@ -300,9 +375,15 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                 out = machine.step(sim.time_s, software.sense())
                 if machine.phase != phase:
                     phase = machine.phase
-                    if phase in TETHERED_PHASES:
+                    if phase in TETHERED_PHASES and REBASE_WHEN_TETHERED:
                         controller.hold_position_here()
                     controller.freeze_integral(phase in TETHERED_PHASES)
+                    if carry_config is not None and phase in CARRY_PHASES:
+                        controller.retune(carry_config)
+                    elif position_hold and phase not in CARRY_PHASES:
+                        controller.retune(hold_config())
+                    if level_frame and (phase in LEVEL_PHASES) != software.level_active:
+                        software.level_frame(phase in LEVEL_PHASES)
                 error = software.carry_out(sim.time_s, out.orders)
                 if error is not None:
                     machine.cancel(REASON_LIMITS, error)

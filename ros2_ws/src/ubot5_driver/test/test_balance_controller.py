@@ -325,3 +325,18 @@ def test_hold_position_here_and_freeze_integral(model):
     for _ in range(50):
         ctl.step(*plant.sensors())
     assert ctl._integral_m_s > before
+
+
+def test_retune_keeps_the_state_and_re_derives_the_gains(model):
+    ctl = BalanceController(model, K_NM_PER_A, ETA)
+    p = ctl.gains.params
+    plant = _Pendulum(p, p.equilibrium_pitch_rad + math.radians(2))
+    _run(ctl, plant, 0.5)
+    integral, x_ref = ctl._integral_m_s, ctl._x_ref
+    loose = ctl.gains.pitch_gain.copy()
+    ctl.retune(BalanceConfig(position_tolerance_m=0.03, position_integral_tolerance_m_s=0.03))
+    assert abs(ctl.gains.pitch_gain[0]) > 2 * abs(loose[0])  # position weighted harder
+    assert np.all(np.abs(ctl.gains.pitch_closed_loop_poles) < 1.0)
+    assert (ctl._integral_m_s, ctl._x_ref) == (integral, x_ref)
+    with pytest.raises(BalanceControllerError):
+        ctl.retune(BalanceConfig(rate_hz=250.0))

@@ -282,6 +282,15 @@ class BalanceController:
         self.gains = design_gains(self.model.parameters(self._posture, self._payload), c)
         return True
 
+    def retune(self, config: BalanceConfig) -> None:
+        """New tuning (e.g. a position hold while probing, a softer one while carrying); the
+        state (estimate, references, integral) is kept and the gains re-derived. The control
+        rate must stay the same."""
+        if config.rate_hz != self.config.rate_hz:
+            raise BalanceControllerError("retune: the control rate cannot change")
+        self.config = config
+        self.gains = design_gains(self.gains.params, config)
+
     @property
     def payload(self) -> Payload | None:
         return self._payload
