@@ -26,8 +26,9 @@ What the robot's software does in addition to the stand-mode grasp, from its own
   longer raises the hands against an object still on its pedestal (which fed the leaning
   back: more spring force, more sensed load, more lean), the lift is measured against
   gravity, and the held object stays where the machine put it while the base pitches;
-- the lift is slower than in the stand (`BALANCE_LIFT_SPEED_M_S`), so the weight comes on
-  over seconds, not 0.3 s;
+- the lift takes the weight up slower than in the stand (`BALANCE_TAKEUP_SPEED_M_S` until
+  the hands rose 5 mm, then the stand's speed, which takes the bucket clear of the pedestal
+  before it swings back onto it);
 - `load_model="feedforward"` (the earlier attempt): from the start of the lift on, the
   change of the sensed hand forces since the lift began, rotated into the gravity-aligned
   frame, with the end-effector positions, gives the horizontal force and the moment about
@@ -73,7 +74,8 @@ TETHERED_PHASES = ("squeeze", "lift")  # the integral is frozen in these phases
 # squeeze on, while it holds the object.
 LEVEL_PHASES = ("squeeze", "lift", "hold", "holding", "set_down")
 LOAD_MODELS = ("payload", "feedforward", "off")
-BALANCE_LIFT_SPEED_M_S = 0.02  # the stand's grasp lifts at 0.05 m/s
+BALANCE_TAKEUP_SPEED_M_S = 0.01  # until the bucket left the pedestal; the stand: 0.05 m/s
+BALANCE_LIFT_SPEED_M_S = 0.05  # then the stand's
 BALANCE_LIFT_TIMEOUT_S = 20.0
 PAYLOAD_TIME_CONSTANT_S = 0.3
 REBASE_WHEN_TETHERED = False
@@ -107,12 +109,14 @@ class BalanceTrialLog(TrialLog):
 
 
 def balance_settings(settings=None):
-    """The grasp machine's settings for the balancing robot: the stand's, lifting slower."""
+    """The grasp machine's settings for the balancing robot: the stand's, taking the weight
+    up slower."""
     import dataclasses
 
     from ubot5_grasp.grasp_settings import GraspSettings
 
     return dataclasses.replace(settings or GraspSettings(), lift_speed_m_s=BALANCE_LIFT_SPEED_M_S,
+                               lift_takeup_speed_m_s=BALANCE_TAKEUP_SPEED_M_S,
                                lift_timeout_s=BALANCE_LIFT_TIMEOUT_S)
 
 

@@ -39,6 +39,8 @@ grasp:
     max_squeeze_travel_m: 0.15
     lift_height_m: 0.07
     lift_speed_m_s: 0.05
+    lift_takeup_speed_m_s: 0.0     # 0: lift_speed_m_s until the object left its support
+    liftoff_rise_m: 0.005
     max_extra_lift_m: 0.06
     hold_s: 5.0
     lost_compression_fraction: 0.35

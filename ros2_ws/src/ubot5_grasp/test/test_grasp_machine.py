@@ -344,3 +344,30 @@ def test_bad_goals_and_inputs_raise():
         GraspSettings(touch_deflection_m=0.05, probe_deflection_m=0.02)
     with pytest.raises(GraspSettingsError):
         GraspSettings(normal_source="guess")
+
+
+def test_a_slow_take_up_until_the_object_leaves_its_support_then_the_lift_speed():
+    """lift_takeup_speed_m_s: the equilibria rise slowly until the hands rose liftoff_rise_m,
+    then at lift_speed_m_s; the default (0) lifts at lift_speed_m_s throughout."""
+    rates = {}
+    for takeup in (0.01, 0.0):
+        plant = FakeArms(np.array([0.26, 0.0]), rho=0.14)
+        machine = GraspMachine(GraspSettings(hold_s=0.5, lift_takeup_speed_m_s=takeup,
+                                             liftoff_rise_m=0.005))
+        machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
+        lift = []
+
+        def on_step(t, out, machine=machine, lift=lift):
+            target = out.orders.get("left")
+            if machine.phase == "lift" and target and target.equilibrium_target_m is not None:
+                lift.append((t, float(target.equilibrium_target_m[2])))
+
+        _, outputs = run(machine, plant, 200.0, on_step=on_step)
+        assert outputs[-1].outcome is not None and outputs[-1].outcome.success
+        t, z = np.array(lift).T
+        early = (z[10] - z[0]) / (t[10] - t[0])
+        late = (z[-1] - z[-11]) / (t[-1] - t[-11])
+        rates[takeup] = (early, late)
+    assert rates[0.01][0] == pytest.approx(0.01, rel=0.05)
+    assert rates[0.01][1] == pytest.approx(0.05, rel=0.05)
+    assert rates[0.0][0] == pytest.approx(0.05, rel=0.05)

@@ -738,9 +738,11 @@ class GraspMachine:
         self._compression0 = {a: self._compression(a, self._sense) for a in ARMS}
         self._lift_z0 = float(np.mean([self._sense[a].endpoint_m[2] for a in ARMS]))
         rise = self._lift_height + s.max_extra_lift_m
+        speed = s.lift_takeup_speed_m_s or s.lift_speed_m_s
+        self._taking_up = speed != s.lift_speed_m_s
         for arm in ARMS:
             eq = self._sense[arm].equilibrium_m.copy()
-            self._glides[arm] = _Glide(eq, eq + rise * Z_AXIS, s.lift_speed_m_s, t_s)
+            self._glides[arm] = _Glide(eq, eq + rise * Z_AXIS, speed, t_s)
         self._lift_eq0 = {a: self._sense[a].equilibrium_m[2] for a in ARMS}
 
     def _rise(self, sense) -> float:
@@ -774,6 +776,10 @@ class GraspMachine:
             self._glides = {}
             self._enter("hold", t_s)
             return
+        if self._taking_up and self._lifted_height >= s.liftoff_rise_m:
+            self._taking_up = False  # off its support: on at the lift speed
+            self._glides = {arm: _Glide(g.point(t_s), g.end, s.lift_speed_m_s, t_s)
+                            for arm, g in self._glides.items()}
         glides_done = self._stream(t_s)
         if (glides_done and self._elapsed(t_s) > 1.0) or self._elapsed(t_s) > s.lift_timeout_s:
             self._fail(t_s, REASON_LIMITS, f"lifted only {self._lifted_height:.3f} m of "

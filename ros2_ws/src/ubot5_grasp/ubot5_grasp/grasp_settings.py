@@ -61,6 +61,10 @@ class GraspSettings:
     max_squeeze_travel_m: float = 0.15
     lift_height_m: float = 0.07
     lift_speed_m_s: float = 0.05
+    # Until the hands have risen `liftoff_rise_m` (the object left its support) the equilibria
+    # rise at this speed (0: lift_speed_m_s): a balancing robot takes the weight up slowly.
+    lift_takeup_speed_m_s: float = 0.0
+    liftoff_rise_m: float = 0.005
     max_extra_lift_m: float = 0.06  # equilibria may rise this much above lift_height_m
     hold_s: float = 5.0
     # Lost: an arm's squeeze compression falls below this fraction of its value after the
@@ -84,7 +88,8 @@ class GraspSettings:
                     "approach_timeout_s", "push_timeout_s", "lift_timeout_s")
         non_negative = ("push_force_max_n", "min_chord_m", "approach_clearance_m", "settle_s",
                         "push_force_n", "push_hold_s", "push_settle_s", "sphere_radius_m",
-                        "max_extra_lift_m", "hold_s", "grasp_height_fraction")
+                        "max_extra_lift_m", "hold_s", "grasp_height_fraction",
+                        "lift_takeup_speed_m_s", "liftoff_rise_m")
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name in positive + non_negative:
@@ -162,6 +167,9 @@ DESCRIPTIONS = {
     "max_squeeze_travel_m": ("equilibria move at most this far to squeeze [m]", 0.01, 0.5),
     "lift_height_m": ("lift the end-effectors this much (goal default) [m]", 0.005, 0.3),
     "lift_speed_m_s": ("equilibrium speed while lifting and setting down [m/s]", 0.005, 0.5),
+    "lift_takeup_speed_m_s": ("equilibrium speed while lifting until the hands rose "
+                              "liftoff_rise_m (0: lift_speed_m_s) [m/s]", 0.0, 0.5),
+    "liftoff_rise_m": ("hands risen this much: the object left its support [m]", 0.0, 0.1),
     "max_extra_lift_m": ("equilibria may rise this much beyond the lift height [m]", 0.0, 0.3),
     "hold_s": ("hold the object up this long before reporting success [s]", 0.0, 600.0),
     "lost_compression_fraction": ("object lost when an arm's squeeze deflection falls below "
