@@ -291,13 +291,17 @@ def _run_balancing(options, progress, drawn, gains_path, load_model):
                 score["max_drift_m"] = float(drift.max())
                 score["pitch_range_deg"] = [float(np.degrees(log.base["pitch"].min())),
                                             float(np.degrees(log.base["pitch"].max()))]
-                score["peak_pedestal_force_n"] = float(log.base["pedestal_force"].max())
+                pedestal = log.base["pedestal_force"]
+                score["peak_pedestal_force_n"] = float(pedestal.max())
+                touching = np.flatnonzero(pedestal > PEDESTAL_CONTACT_N)
+                score["pedestal_contact_phase"] = (log.samples["phase"][touching[0]]
+                                                   if touching.size else None)
                 score["max_payload_kg"] = float(log.base["payload_kg"].max())
                 score["saturated_fraction"] = float(log.base["saturated"].mean())
             score["leant_on_pedestal"] = (score.get("peak_pedestal_force_n", 0.0)
                                           > PEDESTAL_CONTACT_N)
-            score["success"] = (bool(score.get("success", False)) and not log.fell
-                                and not score["leant_on_pedestal"])
+            score["held_ignoring_pedestal"] = bool(score.get("success", False)) and not log.fell
+            score["success"] = score["held_ignoring_pedestal"] and not score["leant_on_pedestal"]
             scores[index] = score
             progress.update("trials", done, trials,
                             f"#{index}: {'ok' if score['success'] else 'FAIL'} "
@@ -311,6 +315,9 @@ def _run_balancing(options, progress, drawn, gains_path, load_model):
         "mode": "balance", "trials": trials, "successes": successes,
         "success_rate": successes / trials, "falls": sum(s["fell"] for s in scores),
         "leant_on_pedestal": sum(s["leant_on_pedestal"] for s in scores),
+        "leant_on_pedestal_while_probing": sum(s.get("pedestal_contact_phase") in PROBING
+                                               for s in scores),
+        "successes_ignoring_pedestal_contact": sum(s["held_ignoring_pedestal"] for s in scores),
         "load_model": load_model,
         "median_probing_drift_m": _median([s.get("probing_drift_m") for s in scores]),
         "max_probing_drift_m": max(s.get("probing_drift_m", 0.0) for s in scores),
@@ -339,7 +346,9 @@ def _run_balancing(options, progress, drawn, gains_path, load_model):
             for i, s in enumerate(scores)]
     notes = [f"balancing: success {successes}/{trials} = {100 * metrics['success_rate']:.0f} % "
              f"(target >= 80 %), falls {metrics['falls']}, leant on the pedestal "
-             f"{metrics['leant_on_pedestal']}; base drift while probing median "
+             f"{metrics['leant_on_pedestal']} ({metrics['leant_on_pedestal_while_probing']} while "
+             f"probing; held ignoring that {metrics['successes_ignoring_pedestal_contact']}); "
+             "base drift while probing median "
              f"{cm(metrics['median_probing_drift_m'])} cm, max "
              f"{cm(metrics['max_probing_drift_m'])} cm; over the whole grasp median "
              f"{cm(metrics['median_max_drift_m'])} cm, max {cm(metrics['max_drift_m'])} cm"]

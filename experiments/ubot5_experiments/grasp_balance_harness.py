@@ -17,9 +17,15 @@ What the robot's software does in addition to the stand-mode grasp, from its own
   include the held object, so the robot leans back as the weight comes on;
 - tethered phases: while the hands squeeze and lift an object that still stands on its
   pedestal, the robot is tied to the pedestal through its arms' springs. The position
-  reference is moved to where the axle is when the squeeze and the lift begin and the
-  position integral is frozen from the squeeze until the hold: an integral winding up against
-  the tether stored wheel torque that threw the robot forward at lift-off;
+  integral is frozen from the squeeze until the hold: an integral winding up against the
+  tether stored wheel torque that threw the robot forward at lift-off. (Moving the position
+  reference to the axle there, `hold_position_here`, was tried: the step set the tethered
+  robot oscillating.)
+- `carry_tuning`: from the squeeze on the balance controller runs its driving tuning
+  (`carry_config`) instead of the position hold that probing needs: the hold's stiff
+  position loop saturated the wheels at lift-off and went unstable;
+- `back_off`: as the lift begins the base backs off `BACK_OFF_M` (a twist command), away
+  from the pedestal its torso is 3 cm from;
 - `level_frame` (default on): from the squeeze on, the grasp machine sees and commands the
   hands in the base frame as it was tilted when the squeeze began, kept level with the
   IMU's tilt (its equilibrium targets re-sent every step, rotated): a base leaning back no
@@ -78,8 +84,20 @@ BALANCE_TAKEUP_SPEED_M_S = 0.01  # until the bucket left the pedestal; the stand
 BALANCE_LIFT_SPEED_M_S = 0.05  # then the stand's
 BALANCE_LIFT_TIMEOUT_S = 20.0
 PAYLOAD_TIME_CONSTANT_S = 0.3
-REBASE_WHEN_TETHERED = False
 CARRY_PHASES = ("squeeze", "lift", "hold", "holding", "set_down")
+# As the lift begins the base backs off this far from the pedestal (a twist command): the
+# lift-off throws it forward by a few cm, and its torso is 3 cm from the pedestal.
+BACK_OFF_M = 0.03
+BACK_OFF_SPEED_M_S = 0.03
+
+
+def carry_config():
+    """The balance controller's tuning from the squeeze on: the driving tuning (LQR position
+    tolerances 0.3 m / 0.3 m s), whose soft position loop does not saturate the wheels
+    against the tether and at lift-off the way the position hold does."""
+    from ubot5_driver.balance_controller import BalanceConfig
+
+    return BalanceConfig()
 # The fed-forward load is low-passed: the hands' springs deflect when the base pitches, so
 # an unfiltered load closes a fast positive loop (lean -> deflection -> load -> lean).
 LOAD_TIME_CONSTANT_S = 1.0
@@ -276,7 +294,7 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                         load_model: str = "payload", load_source: str = "spring",
                         gravity_from_tilt: bool = True,
                         position_hold: bool = True, level_frame: bool = True,
-                        carry_config=None,
+                        carry_tuning: bool = True, back_off: bool = True,
                         progress=None) -> BalanceTrialLog:
     """One grasp of one bucket by the balancing robot `seed`; the log keeps truth apart.
     `settings`: the grasp machine's (default `balance_settings()`)."""
@@ -314,7 +332,11 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                                    robot.model.parameters().wheel_radius_m, gravity_from_tilt)
         wheels = robot._wheel_idx
 
+        back_off_until = [None]
+
         def period() -> bool:
+            if back_off_until[0] is not None and sim.time_s < back_off_until[0]:
+                robot.controller.command_twist(-BACK_OFF_SPEED_M_S, 0.0)
             out = robot.period()
             _, qd = sim.joint_state()
             software.sense_tilt(sim.time_s, robot.last_imu, qd[wheels])
@@ -379,11 +401,11 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                 out = machine.step(sim.time_s, software.sense())
                 if machine.phase != phase:
                     phase = machine.phase
-                    if phase in TETHERED_PHASES and REBASE_WHEN_TETHERED:
-                        controller.hold_position_here()
+                    if phase == "lift" and back_off:
+                        back_off_until[0] = sim.time_s + BACK_OFF_M / BACK_OFF_SPEED_M_S
                     controller.freeze_integral(phase in TETHERED_PHASES)
-                    if carry_config is not None and phase in CARRY_PHASES:
-                        controller.retune(carry_config)
+                    if carry_tuning and phase in CARRY_PHASES:
+                        controller.retune(carry_config())
                     elif position_hold and phase not in CARRY_PHASES:
                         controller.retune(hold_config())
                     if level_frame and (phase in LEVEL_PHASES) != software.level_active:
