@@ -39,3 +39,5 @@ balance_node:
     estimator_correction_gain_1_s: 2.0
     estimator_bias_gain_1_s2: 0.5
     posture_tolerance_rad: 0.01
+    payload_mass_tolerance_kg: 0.03
+    payload_position_tolerance_m: 0.01

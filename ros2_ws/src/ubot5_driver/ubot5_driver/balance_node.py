@@ -80,6 +80,9 @@ CONFIG_DESCRIPTIONS = {
     "estimator_correction_gain_1_s": "pitch filter: accelerometer correction gain [1/s]",
     "estimator_bias_gain_1_s2": "pitch filter: gyro bias learning gain [1/s^2]",
     "posture_tolerance_rad": "re-derive the model and gains when a joint moved this far [rad]",
+    "payload_mass_tolerance_kg": "re-derive them when a held payload's mass changed this much "
+                                 "[kg] (the payload is core/in-process only so far)",
+    "payload_position_tolerance_m": "re-derive them when a held payload moved this far [m]",
 }
 
 
