@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 from ubot5_planner.benchmark_grids import bordered, random_field, serpentine
-from ubot5_planner.harmonic_solver import solve_log_potential
+from ubot5_planner.harmonic_solver import FactorCache, solve_log_potential
 from ubot5_planner.occupancy_grid import BORDER, FREE, GOAL, START
 from ubot5_planner.sor_reference import solve_sor
 
@@ -143,3 +143,30 @@ def test_windowed_levels_agree_with_whole_region_levels(monkeypatch):
     cells = whole.reachable
     assert windowed.levels > 2
     np.testing.assert_allclose(windowed.log_phi[cells], whole.log_phi[cells], rtol=1e-12)
+
+
+@pytest.mark.parametrize("corridor", [3, 5])
+def test_reused_factor_after_bumps_equals_a_fresh_solve(corridor):
+    """Re-solves that keep the cached factor's valid rows give the fresh solve's log phi,
+    cell by cell, also in a deep serpentine (phi ~ 1e-450) and for changes near the end,
+    the start and the middle of the elimination order."""
+    rng = np.random.default_rng(corridor)
+    labels = serpentine(75, corridor)
+    cache = FactorCache()
+    solve_log_potential(labels, cache)
+    fractions = []
+    for row in (70, 40, 3, 55, 20):
+        while (labels[row] == FREE).sum() < 20:  # a corridor row, not a wall
+            row += 1
+        col = int(rng.integers(20, 55))
+        labels[row, col:col + 5] = START  # a high boundary, not closing the corridor
+        reused = solve_log_potential(labels, cache)
+        fractions.append(cache.last_refactored_fraction)
+        fresh = solve_log_potential(labels)
+        assert np.array_equal(np.isfinite(reused.log_phi), np.isfinite(fresh.log_phi))
+        ok = np.isfinite(fresh.log_phi)
+        np.testing.assert_allclose(reused.log_phi[ok], fresh.log_phi[ok], rtol=0, atol=1e-10)
+    assert min(fractions) < 0.2  # a change late in the order re-factored little
+    assert fresh.log10_phi()[ok].min() < -200
+    solve_log_potential(labels, cache)
+    assert cache.last_refactored_fraction == 0.0  # nothing changed: nothing re-factored

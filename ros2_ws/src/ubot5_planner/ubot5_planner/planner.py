@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ubot5_planner.bump_obstacles import EllipseSizing, contact_in_grid_frame, ellipse_mask
-from ubot5_planner.harmonic_solver import LogPotential, solve_log_potential
+from ubot5_planner.harmonic_solver import FactorCache, LogPotential, solve_log_potential
 from ubot5_planner.occupancy_grid import GridError, GridGeometry, OccupancyGrid
 from ubot5_planner.potential_field import NoPathError, PotentialField
 
@@ -30,6 +30,7 @@ class HarmonicPlanner:
         self.sizing = sizing or EllipseSizing()
         self.grid = OccupancyGrid(geometry or GridGeometry())
         self._field: PotentialField | None = None
+        self._factors = FactorCache()  # re-solves after a bump re-factor only what changed
         self.last_solve_s = 0.0
         self.bumps: list[tuple[tuple[float, float], tuple[float, float]]] = []
 
@@ -44,6 +45,7 @@ class HarmonicPlanner:
         self.grid = OccupancyGrid(geometry)
         self.bumps.clear()
         self._field = None
+        self._factors.clear()
         dropped = []
         if old.goals_m:
             kept = [g for g in old.goals_m if self._fits(g)]
@@ -99,7 +101,8 @@ class HarmonicPlanner:
             if not self.grid.goals_m:
                 raise GridError("no goal set")
             start = time.perf_counter()
-            potential: LogPotential = solve_log_potential(self.grid.labels)
+            potential: LogPotential = solve_log_potential(self.grid.labels,
+                                                            self._factors)
             self.last_solve_s = time.perf_counter() - start
             self._field = PotentialField(self.geometry, potential, self.grid.labels)
         return self._field
