@@ -2,7 +2,8 @@
 # The main demo: the simulated uBot-5 with its arms moving through a posture sequence.
 #   scripts/demo.sh [--duration SECONDS]     (default: until Ctrl-C)
 # scripts/demo.sh grasp [--rtf F] [--seed N]: one grasp by probing (scripts/demo_grasp.sh)
-# Later demos (maze) come as: scripts/demo.sh maze
+# scripts/demo.sh maze [--seed N] [--rtf F] [--lockstep S] [--time-limit S] [--out DIR]: one
+#   random maze crossed by touch through the full node graph over DDS (see --help of it)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 duration=0
@@ -12,8 +13,14 @@ while [ $# -gt 0 ]; do
     --duration) duration="$2"; shift 2 ;;
     postures) scenario=postures; shift ;;
     grasp) shift; exec "$root/scripts/demo_grasp.sh" "$@" ;;
-    maze) echo "demo '$1' is not implemented yet (see the open issues)" >&2; exit 2 ;;
-    -h|--help) sed -n '2,5p' "$0"; exit 0 ;;
+    maze)
+      shift
+      set +u
+      # shellcheck source=/dev/null
+      source "$root/scripts/env.sh"
+      set -u
+      exec python -m ubot5_experiments.maze.demo "$@" ;;
+    -h|--help) sed -n '2,7p' "$0"; exit 0 ;;
     *) echo "unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done

@@ -17,3 +17,4 @@ navigator_node:
     use_compliance: true          # compliance_controller_node's {arm}/set_control_mode
     bumper_posture_file: ""       # empty: ubot5_force's config/bumper_posture.yaml
     service_timeout_s: 2.0
+    contact_sources: ""          # ContactEvent sources taken as bumps, comma-separated ("": all)

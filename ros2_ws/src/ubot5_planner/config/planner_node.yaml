@@ -14,3 +14,4 @@ planner_node:
     goal_x_m: .nan             # initial goal (NaN: set one with planner/set_goals)
     goal_y_m: .nan
     path_rate_hz: 2.0          # streamline from the latest odometry pose [Hz]
+    contact_sources: ""          # ContactEvent sources taken as bumps, comma-separated ("": all)

@@ -154,6 +154,10 @@ class NavigatorNode(Node):
             "service_timeout_s": declare("service_timeout_s", 2.0,
                                          "wait this long for the compliance services [s]",
                                          0.0, 60.0),
+            "contact_sources": declare("contact_sources", "",
+                                       "comma-separated ContactEvent sources taken as bumps "
+                                       "(e.g. 'deflection': the compliance controller's, as in "
+                                       "the maze experiment); empty: every source"),
         }
 
     def _now(self) -> float:
@@ -185,6 +189,9 @@ class NavigatorNode(Node):
 
     def _on_contact(self, msg: ContactEvent) -> None:
         if self._pose is None or not self._running:
+            return
+        wanted = {s.strip() for s in self._p["contact_sources"].split(",") if s.strip()}
+        if wanted and msg.source not in wanted:
             return
         point = [msg.contact_point.x, msg.contact_point.y, msg.contact_point.z]
         normal = [msg.contact_normal.x, msg.contact_normal.y, msg.contact_normal.z]

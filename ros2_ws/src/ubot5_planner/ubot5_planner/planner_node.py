@@ -56,6 +56,12 @@ class ParameterValueError(ValueError):
     """A parameter out of its documented domain."""
 
 
+def _source_taken(source: str, sources: str) -> bool:
+    """Whether a ContactEvent source is in the comma-separated list (empty: all)."""
+    wanted = {s.strip() for s in sources.split(",") if s.strip()}
+    return not wanted or source in wanted
+
+
 def _yaw(q) -> float:
     return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
 
@@ -129,6 +135,10 @@ class PlannerNode(Node):
             "path_rate_hz": declare("path_rate_hz", 2.0,
                                     "streamline from the latest pose this often [Hz]; 0 = only "
                                     "after changes", 0.0, 100.0),
+            "contact_sources": declare("contact_sources", "",
+                                       "comma-separated ContactEvent sources taken as bumps "
+                                       "(e.g. 'deflection': the compliance controller's, as in "
+                                       "the maze experiment); empty: every source"),
         }
         if not p["grid_frame_id"] or not p["base_frame_id"]:
             raise ParameterValueError("frame ids must not be empty")
@@ -167,6 +177,8 @@ class PlannerNode(Node):
         return self._poses[j][1]
 
     def _on_contact(self, msg: ContactEvent) -> None:
+        if not _source_taken(msg.source, self._p["contact_sources"]):
+            return
         if msg.header.frame_id and msg.header.frame_id != self._p["base_frame_id"]:
             self._warn("contact frame", f"contact in frame '{msg.header.frame_id}', expected "
                                         f"'{self._p['base_frame_id']}': ignored")

@@ -1,0 +1,50 @@
+"""`scripts/demo.sh maze`: one random maze (`--seed`) crossed by touch through the full node
+graph over DDS (maze/dds_crossing.py), with progress lines, and the Figure 5.3-like picture
+saved at the end (`--out`, default results/demo_maze/)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ubot5_experiments.maze.dds_crossing import ROOT, CrossingSettings, DdsCrossing, crossing_figure
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="scripts/demo.sh maze", description=__doc__)
+    parser.add_argument("--seed", type=int, default=0, help="maze seed (generate_maze)")
+    parser.add_argument("--rtf", type=float, default=0.5,
+                        help="the simulator's real-time factor (0.5: a loaded 2-core machine)")
+    parser.add_argument("--lockstep", type=float, default=0.05,
+                        help="simulator lockstep timeout [s] (0: free-running)")
+    parser.add_argument("--time-limit", type=float, default=300.0, help="simulated [s]")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "demo_maze")
+    args = parser.parse_args(argv)
+    from ubot5_sim.maze_generator import generate_maze
+
+    maze = generate_maze(args.seed)
+    print(f"[maze] seed {args.seed}: {maze.cells} x {maze.cells} cells of {maze.pitch_m:.2f} m, "
+          f"start {maze.start_m}, goal {maze.goal_m} ({maze.corridor_cells} corridor cells); "
+          f"simulator at real-time factor {args.rtf:g}, lockstep {args.lockstep:g} s", flush=True)
+    settings = CrossingSettings(real_time_factor=args.rtf, lockstep_timeout_s=args.lockstep,
+                                time_limit_s=args.time_limit, log_dir=args.out / "logs")
+
+    def progress(text):
+        print(text, flush=True)
+
+    result = DdsCrossing(maze, settings, progress=progress).run()
+    verdict = "reached the goal" if result.success else f"did not reach the goal ({result.state})"
+    figure = crossing_figure(result, maze, args.out / f"maze_seed{args.seed}.png",
+                             f"maze seed {args.seed} over DDS: {verdict}\n{result.bumps} bumps, "
+                             f"{result.distance_m:.1f} m, {result.time_s:.0f} s simulated")
+    print(f"[maze] {verdict}: {result.time_s:.1f} s simulated ({result.wall_time_s:.0f} s wall), "
+          f"{result.bumps} bumps, {result.distance_m:.2f} m by odometry, true end "
+          f"({result.final_truth_xy[0]:+.2f}, {result.final_truth_xy[1]:+.2f}) m, "
+          f"{result.goal_error_m:.2f} m from the goal; {result.message}")
+    print(f"[maze] picture: {figure}; node logs: {args.out / 'logs'}")
+    return 0 if result.success else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

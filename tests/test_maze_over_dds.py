@@ -1,0 +1,68 @@
+"""One maze crossed end to end through the full node graph over DDS (issue 6): simulator in
+drive mode with the maze's walls, motor interface, force estimator, compliance controller,
+planner and navigator nodes, each its own process (experiments/.../maze/dds_crossing.py, the
+same runner as `scripts/demo.sh maze`).
+
+The maze is small so that the test stays short on two loaded cores: a 2.6 m x 2.6 m room with
+one free-standing wall, 0.8 m long, square across the straight line from the start to the
+goal. The robot knows only the room's extent and the goal; it has to feel the wall, put it into
+the grid and go round one of its ends. The simulator
+runs in lockstep with the current commands (the closed current loops over DDS keep up however
+loaded the machine is), publishing at 250 Hz (the in-process experiment's control rate).
+"""
+
+import math
+import os
+
+import pytest
+from conftest import ROOT
+from ubot5_experiments.maze.dds_crossing import CrossingSettings, DdsCrossing, crossing_figure
+
+WALL_X = 0.8  # the wall across the room at x = 0.8 m, from y = -WALL_HALF_M to +WALL_HALF_M
+WALL_HALF_M = 0.4
+GOAL = (1.6, 0.0)
+
+
+def _one_wall_room():
+    from ubot5_sim.maze_generator import Maze
+    from ubot5_sim.pybullet_world import WallSegment
+
+    x0, y0, x1, y1 = -0.5, -1.3, 2.1, 1.3
+    segments = (WallSegment(x0, y0, x1, y0), WallSegment(x1, y0, x1, y1),
+                WallSegment(x1, y1, x0, y1), WallSegment(x0, y1, x0, y0),
+                WallSegment(WALL_X, -WALL_HALF_M, WALL_X, WALL_HALF_M))
+    return Maze(seed=-1, cells=2, pitch_m=1.3, origin_m=(x0, y0), segments=segments,
+                start_m=(0.0, 0.0), goal_m=GOAL, start_cell=(0, 1), goal_cell=(1, 1),
+                corridor_cells=2, thickness_m=0.05, height_m=0.6)
+
+
+@pytest.fixture(scope="module")
+def crossing():
+    maze = _one_wall_room()
+    settings = CrossingSettings(real_time_factor=1.0, lockstep_timeout_s=0.05,
+                                publish_rate_hz=250.0, time_limit_s=60.0,
+                                wall_timeout_s=240.0, grid_cells=39,
+                                log_dir=ROOT / "results" / "test_logs" / "maze_over_dds")
+    lines = []
+    result = DdsCrossing(maze, settings, env=dict(os.environ), progress=lines.append).run()
+    crossing_figure(result, maze, settings.log_dir / "maze_over_dds.png",
+                    f"one-wall room over DDS: {result.state}, {result.bumps} bumps")
+    return maze, result, lines
+
+
+def test_one_wall_room_crossed_through_the_node_graph(crossing):
+    maze, result, lines = crossing
+    detail = "\n".join(lines[-12:]) + f"\nlogs: {result.logs}"
+    assert result.state == "arrived", f"{result.state}: {result.message}\n{detail}"
+    assert result.success, f"true end {result.final_truth_xy} not at the goal\n{detail}"
+    assert result.goal_error_m < 0.3, detail  # the navigator's goal tolerance is 0.15 m
+    # It felt the wall (the straight line to the goal runs through it) and went round its end.
+    assert result.bumps >= 1, detail
+    assert max(abs(y) for _, y in result.truth_path) > WALL_HALF_M, detail
+    # the wall went into the planner's grid as sensed cells next to x = WALL_X
+    from ubot5_planner.occupancy_grid import SENSED
+
+    rows, cols = (result.labels == SENSED).nonzero()
+    res = maze.size_m / result.labels.shape[1]
+    xs = maze.origin_m[0] + (cols + 0.5) * res
+    assert rows.size > 10 and math.isclose(float(xs.mean()), WALL_X, abs_tol=0.45), detail
