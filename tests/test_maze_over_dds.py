@@ -3,11 +3,11 @@ drive mode with the maze's walls, motor interface, force estimator, compliance c
 planner and navigator nodes, each its own process (experiments/.../maze/dds_crossing.py, the
 same runner as `scripts/demo.sh maze`).
 
-The maze is small so that the test stays short on two loaded cores: a 2.6 m x 2.6 m room with
-one free-standing wall, 0.8 m long, square across the straight line from the start to the
-goal. The robot knows only the room's extent and the goal; it has to feel the wall, put it into
-the grid and go round one of its ends. The simulator
-runs in lockstep with the current commands (the closed current loops over DDS keep up however
+The maze is small so that the test stays short on two loaded cores: a 3 m x 3 m room with
+one free-standing wall, 0.6 m long, square across the straight line from the start to the
+goal (one bump's ellipse covers it). The robot knows only the room's extent and the goal; it
+has to feel the wall, put it into the grid and go round one of its ends. The simulator runs
+in lockstep with the current commands (the closed current loops over DDS keep up however
 loaded the machine is), publishing at 250 Hz (the in-process experiment's control rate).
 """
 
@@ -18,20 +18,20 @@ import pytest
 from conftest import ROOT
 from ubot5_experiments.maze.dds_crossing import CrossingSettings, DdsCrossing, crossing_figure
 
-WALL_X = 0.8  # the wall across the room at x = 0.8 m, from y = -WALL_HALF_M to +WALL_HALF_M
-WALL_HALF_M = 0.4
-GOAL = (1.6, 0.0)
+WALL_X = 0.6  # the wall across the room at x = 0.6 m, from y = -WALL_HALF_M to +WALL_HALF_M
+WALL_HALF_M = 0.3
+GOAL = (1.3, 0.0)
 
 
 def _one_wall_room():
     from ubot5_sim.maze_generator import Maze
     from ubot5_sim.pybullet_world import WallSegment
 
-    x0, y0, x1, y1 = -0.5, -1.3, 2.1, 1.3
+    x0, y0, x1, y1 = -0.7, -1.5, 2.3, 1.5
     segments = (WallSegment(x0, y0, x1, y0), WallSegment(x1, y0, x1, y1),
                 WallSegment(x1, y1, x0, y1), WallSegment(x0, y1, x0, y0),
                 WallSegment(WALL_X, -WALL_HALF_M, WALL_X, WALL_HALF_M))
-    return Maze(seed=-1, cells=2, pitch_m=1.3, origin_m=(x0, y0), segments=segments,
+    return Maze(seed=-1, cells=2, pitch_m=1.5, origin_m=(x0, y0), segments=segments,
                 start_m=(0.0, 0.0), goal_m=GOAL, start_cell=(0, 1), goal_cell=(1, 1),
                 corridor_cells=2, thickness_m=0.05, height_m=0.6)
 
@@ -41,7 +41,7 @@ def crossing():
     maze = _one_wall_room()
     settings = CrossingSettings(real_time_factor=1.0, lockstep_timeout_s=0.05,
                                 publish_rate_hz=250.0, time_limit_s=60.0,
-                                wall_timeout_s=240.0, grid_cells=39,
+                                wall_timeout_s=240.0, grid_cells=45,
                                 log_dir=ROOT / "results" / "test_logs" / "maze_over_dds")
     lines = []
     result = DdsCrossing(maze, settings, env=dict(os.environ), progress=lines.append).run()

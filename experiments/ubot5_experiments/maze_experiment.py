@@ -68,6 +68,7 @@ def _trial(args):
                "shortest_m": result.shortest_m, "path_ratio": result.path_ratio,
                "bumps": result.bumps, "body_collisions": result.body_collisions,
                "body_collision_links": result.body_collision_links,
+               "body_collision_episodes": result.body_collision_episodes,
                "peak_contact_force_n": result.peak_contact_force_n,
                "peak_raw_contact_force_n": result.peak_raw_contact_force_n,
                "odometry_error_m": result.odometry_error_m,

@@ -54,6 +54,7 @@ class TrialResult:
     bumps: int
     body_collisions: int
     body_collision_links: list
+    body_collision_episodes: list
     peak_contact_force_n: float
     peak_raw_contact_force_n: float
     odometry_error_m: float
@@ -94,6 +95,8 @@ class TruthRecorder:
         self._recent = {name: [0.0] * FORCE_WINDOW_SAMPLES for name in END_EFFECTORS}
         self._in_collision = False
         self.collision_events = 0
+        self.episodes: list[dict] = []  # one per body-collision episode, for the analysis
+        self.context = lambda: {}  # what the robot was doing (set by the trial loop)
 
     def _xy(self):
         position, _ = self._sim.world.base_pose()
@@ -105,12 +108,14 @@ class TruthRecorder:
             self.path.append(xy)
         body = False
         touch = dict.fromkeys(END_EFFECTORS, 0.0)
-        for link, _, _, force in self._sim.world.contacts_with_robot():
+        hits = []
+        for link, position, _, force in self._sim.world.contacts_with_robot():
             if link in END_EFFECTORS:
                 touch[link] += float(force)
             elif force > 0.0:
                 body = True
                 self.collision_links[link] = self.collision_links.get(link, 0) + 1
+                hits.append((link, position, float(force)))
         for name, force in touch.items():
             recent = self._recent[name]
             recent.append(force)
@@ -119,7 +124,27 @@ class TruthRecorder:
             self.peak_force_n = max(self.peak_force_n, sum(recent) / len(recent))
         if body and not self._in_collision:
             self.collision_events += 1
+            self.episodes.append(self._episode(xy, hits))
+        elif body:
+            episode = self.episodes[-1]
+            episode["samples"] += 1
+            episode["peak_force_n"] = max(episode["peak_force_n"], max(f for *_, f in hits))
+            episode["links"] = sorted(set(episode["links"]) | {h[0] for h in hits})
         self._in_collision = body
+
+    def _episode(self, xy, hits) -> dict:
+        """Where the body touched, in the robot's frame (x ahead, y left of base_link)."""
+        yaw = self.yaw()
+        c, s = math.cos(yaw), math.sin(yaw)
+        local = []
+        for _, position, _ in hits:
+            dx, dy = position[0] - xy[0], position[1] - xy[1]
+            local.append([round(c * dx + s * dy, 3), round(-s * dx + c * dy, 3),
+                          round(float(position[2]), 3)])
+        return {"links": sorted({h[0] for h in hits}), "at_robot_xyz_m": local[0],
+                "world_xy_m": [round(float(hits[0][1][0]), 3), round(float(hits[0][1][1]), 3)],
+                "robot_xy_m": [round(xy[0], 3), round(xy[1], 3)], "robot_yaw_rad": round(yaw, 3),
+                "peak_force_n": max(f for *_, f in hits), "samples": 1, **self.context()}
 
     def yaw(self) -> float:
         _, q = self._sim.world.base_pose()
@@ -171,6 +196,10 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         navigator = Navigator(guide)
         truth = TruthRecorder(sim)
         odometry = sim.odometry
+        truth.context = lambda: {
+            "time_s": round(sim.time_s - t0, 2), "state": navigator.state,
+            "bumps": navigator.stats.bumps, "linear_m_s": round(navigator._linear.value, 3),
+            "angular_rad_s": round(navigator._angular.value, 3)}
 
         def pose():
             p = odometry.pose
@@ -234,6 +263,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             time_s=sim.time_s - t0, driven_m=driven, shortest_m=shortest_path_m(maze),
             bumps=navigator.stats.bumps, body_collisions=truth.collision_events,
             body_collision_links=sorted(truth.collision_links),
+            body_collision_episodes=truth.episodes,
             peak_contact_force_n=truth.peak_force_n,
             peak_raw_contact_force_n=truth.peak_raw_force_n,
             odometry_error_m=float(np.linalg.norm(odo - final)),

@@ -11,6 +11,10 @@ navigator_node:
     linear_accel_m_s2: 0.4        # speed reference ramp [m/s^2]
     backup_distance_m: 0.15       # reverse this far after a bump [m]
     backup_speed_m_s: 0.1
+    turn_clearance_m: 0.34        # ... and on until walls felt are this far (turn sweep) [m]
+    max_backup_distance_m: 0.35   # ... but never further [m]
+    approach_speed_m_s: 0.2       # speed near walls felt before (= cruise: no slow-down) [m/s]
+    approach_distance_m: 0.5      # "near" [m]
     lookahead_m: 0.2              # head for the path point this far ahead [m]
     goal_tolerance_m: 0.15
     control_rate_hz: 50.0

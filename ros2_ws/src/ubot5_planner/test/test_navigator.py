@@ -124,3 +124,68 @@ def test_bad_settings_and_poses_raise():
     nav = Navigator(PathGuide())
     with pytest.raises(NavigatorError):
         nav.update(0.0, [math.nan, 0.0, 0.0])
+
+
+def _bumped_navigator(config, contact_base):
+    """A navigator that has just felt a wall across x = 0 (contact at `contact_base`)."""
+    planner = HarmonicPlanner()
+    planner.set_goals([(2.0, 0.0)])
+    planner.set_start(-1.5, 0.0)
+    nav = Navigator(PlannerGuide(planner), config)
+    robot = Kinematic(-contact_base[0], 0.0, 0.0)
+    nav.start(0.0, robot.pose)
+    assert nav.state == "driving"
+    assert nav.on_contact(contact_base, [-1.0, 0.0, 0.0], list(robot.pose), "left")
+    return nav, robot
+
+
+def test_backs_up_until_the_turning_circle_is_clear_of_the_wall_felt():
+    config = NavigatorConfig(backup_distance_m=0.15, turn_clearance_m=0.4,
+                             max_backup_distance_m=0.6)
+    nav, robot = _bumped_navigator(config, [0.19, 0.0, 0.3])
+    wall_x = robot.pose[0] + 0.19
+    bump_x = robot.pose[0]
+    outputs, _ = _run(nav, robot, 10.0, until=lambda: nav.state in ("driving", "turning"))
+    assert "backing_up" in {o.state for o in outputs}
+    assert nav.stats.inserted_contacts == 1
+    # the fixed 0.15 m would have left the centre 0.34 m from the wall: it went on to 0.4 m
+    assert bump_x - robot.pose[0] > 0.15 + 0.03
+    assert wall_x - robot.pose[0] == pytest.approx(0.4, abs=0.03)
+    assert nav.wall_clearance_m(robot.pose[0], robot.pose[1]) >= 0.4 - 1e-6
+
+
+def test_backing_up_is_capped_and_clear_walls_need_no_extra():
+    capped = NavigatorConfig(backup_distance_m=0.15, turn_clearance_m=1.5,
+                             max_backup_distance_m=0.3)
+    nav, robot = _bumped_navigator(capped, [0.19, 0.0, 0.3])
+    start_x = robot.pose[0]
+    _run(nav, robot, 15.0, until=lambda: nav.state in ("driving", "turning"))
+    assert start_x - robot.pose[0] == pytest.approx(0.3, abs=0.03)
+    plain = NavigatorConfig(backup_distance_m=0.15, turn_clearance_m=0.2)
+    nav, robot = _bumped_navigator(plain, [0.19, 0.0, 0.3])
+    start_x = robot.pose[0]
+    _run(nav, robot, 15.0, until=lambda: nav.state in ("driving", "turning"))
+    assert start_x - robot.pose[0] == pytest.approx(0.15, abs=0.03)
+
+
+def test_approach_speed_near_walls_felt_before():
+    config = NavigatorConfig(cruise_speed_m_s=0.2, approach_speed_m_s=0.08,
+                             approach_distance_m=0.6)
+    nav, robot = _bumped_navigator(config, [0.19, 0.0, 0.3])
+    wall_x = robot.pose[0] + 0.19
+    assert nav.wall_clearance_m(wall_x, 0.1) == pytest.approx(0.0, abs=1e-9)
+    assert nav.wall_clearance_m(wall_x, 0.35) == pytest.approx(0.1, abs=1e-9)  # patch 0.25
+    samples = []
+
+    def record(t, robot, nav):
+        samples.append((nav.state, nav.wall_clearance_m(robot.pose[0], robot.pose[1])))
+
+    outputs, _ = _run(nav, robot, 60.0, on_step=record)
+    assert nav.state == "arrived"
+    driving = [(o.linear_m_s, clear) for o, (state, clear) in zip(outputs, samples)
+               if o.state == "driving"]
+    near = [v for v, clear in driving if clear < 0.5]  # well inside: the ramp has caught up
+    far = [v for v, clear in driving if clear > 0.8]
+    assert near and max(near) <= 0.08 + 1e-9
+    assert far and max(far) == pytest.approx(0.2, abs=1e-6)
+    assert NavigatorConfig().approach_speed_m_s == NavigatorConfig().cruise_speed_m_s

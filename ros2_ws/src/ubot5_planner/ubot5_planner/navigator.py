@@ -5,9 +5,13 @@ with a turn rate proportional to the heading error; turns in place (zero speed, 
 turn rate) when the error exceeds `turn_in_place_rad` until it is below `resume_drive_rad`;
 ramps the speed references linearly. On a bump (a contact event from a compliant
 end-effector) it stops (braking at `bump_decel_m_s2`), backs up `backup_distance_m` by
-odometry along the gradient towards the high potential (facing downhill, reversing), then
-inserts every contact sensed since the bump into the planner, re-plans and goes on. Stops at
-a goal, or when no path is left.
+odometry along the gradient towards the high potential (facing downhill, reversing), and on
+until the circle the robot sweeps turning in place (`turn_clearance_m` from its centre: the
+end-effectors reach 0.28 m) is clear of every wall patch felt so far (at most
+`max_backup_distance_m`), then inserts every contact sensed since the bump into the planner,
+re-plans and goes on. Within `approach_distance_m` of a wall patch felt before it drives at
+`approach_speed_m_s` (a wall felt once makes its corners and neighbours likely near). Stops
+at a goal, or when no path is left.
 
 `update()` takes the odometry pose in the grid frame and returns the body twist for
 /cmd_vel. Contacts come in through `on_contact()` (base-frame point and normal, as in
@@ -26,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ubot5_planner.bump_obstacles import BumpError
+from ubot5_planner.bump_obstacles import BumpError, contact_in_grid_frame
 from ubot5_planner.planner import HarmonicPlanner
 from ubot5_planner.potential_field import NoPathError
 
@@ -57,6 +61,11 @@ class NavigatorConfig:
     stop_settle_s: float = 0.4
     stopped_speed_m_s: float = 0.02
     max_contacts_per_bump: int = 4
+    turn_clearance_m: float = 0.34  # end-effector sweep 0.28 m + margin
+    max_backup_distance_m: float = 0.35
+    wall_patch_half_length_m: float = 0.25  # a contact stands for this much wall each side
+    approach_speed_m_s: float = 0.2  # = cruise: no slow-down
+    approach_distance_m: float = 0.5
 
     def __post_init__(self):
         for name, value in self.__dict__.items():
@@ -66,6 +75,10 @@ class NavigatorConfig:
             raise NavigatorError("cruise and backup speeds must be > 0")
         if self.resume_drive_rad >= self.turn_in_place_rad:
             raise NavigatorError("resume_drive_rad must be below turn_in_place_rad")
+        if self.max_backup_distance_m < self.backup_distance_m:
+            raise NavigatorError("max_backup_distance_m must be >= backup_distance_m")
+        if self.approach_speed_m_s <= 0:
+            raise NavigatorError("approach_speed_m_s must be > 0")
 
 
 @dataclass
@@ -162,6 +175,8 @@ class Navigator:
         self._start_time: float | None = None
         self._state_since = 0.0
         self._backup_from: tuple[float, float] | None = None
+        self._wall_points: list[tuple[float, float]] = []  # felt walls, grid frame [m]
+        self._wall_tangents: list[tuple[float, float]] = []
 
     # -- commands ----------------------------------------------------------------------------
     def start(self, now_s: float, pose) -> None:
@@ -185,6 +200,12 @@ class Navigator:
         self._contacts.append(Contact(np.asarray(point_base_m, float),
                                       np.asarray(normal_base, float),
                                       tuple(float(v) for v in pose), arm))
+        try:
+            point, normal = contact_in_grid_frame(point_base_m, normal_base, *pose)
+            self._wall_points.append(point)
+            self._wall_tangents.append((-normal[1], normal[0]))
+        except BumpError:
+            pass  # no wall direction: the guide reports it when inserting
         if self.state in ("driving", "turning"):
             self.stats.bumps += 1
             self.state = "bumped"
@@ -220,7 +241,10 @@ class Navigator:
                 self._set("backing_up", now_s, "backing up")
         elif self.state == "backing_up":
             travelled = math.hypot(x - self._backup_from[0], y - self._backup_from[1])
-            if travelled >= self.config.backup_distance_m:
+            c = self.config
+            if travelled >= c.max_backup_distance_m or (
+                    travelled >= c.backup_distance_m
+                    and self.wall_clearance_m(x, y) >= c.turn_clearance_m):
                 self.stats.inserted_contacts += self.guide.insert(self._contacts)
                 self._contacts.clear()
                 self._replan(now_s, (x, y, yaw))
@@ -256,7 +280,23 @@ class Navigator:
             return 0.0, math.copysign(c.turn_in_place_rate_rad_s, error)
         w = float(np.clip(c.turn_gain_per_s * error, -c.max_turn_rate_rad_s,
                           c.max_turn_rate_rad_s))
-        return c.cruise_speed_m_s, w
+        speed = c.cruise_speed_m_s
+        if c.approach_speed_m_s < speed and self.wall_clearance_m(x, y) < c.approach_distance_m:
+            speed = c.approach_speed_m_s
+        return speed, w
+
+    def wall_clearance_m(self, x_m: float, y_m: float) -> float:
+        """Distance [m] from (x, y) to the nearest wall patch felt so far (inf: none): each
+        contact stands for a straight wall through its point, along its tangent,
+        `wall_patch_half_length_m` either way."""
+        if not self._wall_points:
+            return math.inf
+        points = np.asarray(self._wall_points)
+        tangents = np.asarray(self._wall_tangents)
+        offset = np.array([x_m, y_m]) - points
+        along = np.clip((offset * tangents).sum(1), -self.config.wall_patch_half_length_m,
+                        self.config.wall_patch_half_length_m)
+        return float(np.linalg.norm(offset - along[:, None] * tangents, axis=1).min())
 
     def _backup_turn(self, x: float, y: float, yaw: float) -> float:
         """While reversing, keep facing downhill so the motion goes up the gradient."""

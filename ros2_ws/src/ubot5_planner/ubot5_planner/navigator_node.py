@@ -80,7 +80,10 @@ class NavigatorNode(Node):
                 turn_in_place_rad=p["turn_in_place_rad"], resume_drive_rad=p["resume_drive_rad"],
                 turn_in_place_rate_rad_s=p["turn_in_place_rate_rad_s"],
                 linear_accel_m_s2=p["linear_accel_m_s2"], backup_distance_m=p["backup_distance_m"],
-                backup_speed_m_s=p["backup_speed_m_s"])
+                backup_speed_m_s=p["backup_speed_m_s"], turn_clearance_m=p["turn_clearance_m"],
+                max_backup_distance_m=p["max_backup_distance_m"],
+                approach_speed_m_s=p["approach_speed_m_s"],
+                approach_distance_m=p["approach_distance_m"])
             self.guide = PathGuide(p["lookahead_m"], p["goal_tolerance_m"])
         except (NavigatorError, ValueError) as exc:
             raise ParameterValueError(str(exc)) from exc
@@ -141,6 +144,17 @@ class NavigatorNode(Node):
                                          "reverse this far after a bump [m]", 0.0, 2.0),
             "backup_speed_m_s": declare("backup_speed_m_s", d.backup_speed_m_s,
                                         "reversing speed [m/s]", 0.01, 1.0),
+            "turn_clearance_m": declare("turn_clearance_m", d.turn_clearance_m,
+                                        "after a bump, back up (beyond backup_distance_m) "
+                                        "until every wall felt is this far from the centre "
+                                        "(turning in place sweeps 0.28 m) [m]", 0.0, 2.0),
+            "max_backup_distance_m": declare("max_backup_distance_m", d.max_backup_distance_m,
+                                             "never reverse further than this [m]", 0.0, 3.0),
+            "approach_speed_m_s": declare("approach_speed_m_s", d.approach_speed_m_s,
+                                          "speed within approach_distance_m of a wall felt "
+                                          "before (>= cruise: no slow-down) [m/s]", 0.01, 2.0),
+            "approach_distance_m": declare("approach_distance_m", d.approach_distance_m,
+                                           "see approach_speed_m_s [m]", 0.0, 5.0),
             "lookahead_m": declare("lookahead_m", 0.2,
                                    "head for the path point this far ahead [m]", 0.01, 5.0),
             "goal_tolerance_m": declare("goal_tolerance_m", 0.15,
