@@ -14,8 +14,8 @@ from ubot5_experiments.maze.dds_crossing import ROOT, CrossingSettings, DdsCross
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="scripts/demo.sh maze", description=__doc__)
     parser.add_argument("--seed", type=int, default=0, help="maze seed (generate_maze)")
-    parser.add_argument("--rtf", type=float, default=0.5,
-                        help="the simulator's real-time factor (0.5: a loaded 2-core machine)")
+    parser.add_argument("--rtf", type=float, default=1.0,
+                        help="the simulator's real-time factor (at most; lockstep slows it as needed)")
     parser.add_argument("--lockstep", type=float, default=0.05,
                         help="simulator lockstep timeout [s] (0: free-running)")
     parser.add_argument("--time-limit", type=float, default=300.0, help="simulated [s]")
