@@ -41,6 +41,7 @@ class TrialSettings:
     settle_s: float = 1.5
     grid_cells: int = 75
     snapshot_period_s: float = 1.0
+    navigator: dict = field(default_factory=dict)  # NavigatorConfig fields to change
 
 
 @dataclass
@@ -156,7 +157,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
     from ubot5_driver.arm_compliance import ArmComplianceController, ComplianceConfig
     from ubot5_driver.gain_calibration import default_gains_path, load_gains
     from ubot5_force.contact_detector import ContactDetector
-    from ubot5_planner.navigator import Navigator, PlannerGuide
+    from ubot5_planner.navigator import Navigator, NavigatorConfig, PlannerGuide
     from ubot5_planner.occupancy_grid import GridGeometry
     from ubot5_planner.planner import HarmonicPlanner
     from ubot5_sim.maze_generator import generate_maze
@@ -193,7 +194,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         planner.set_goals([maze.goal_m])
         planner.set_start(*maze.start_m)
         guide = PlannerGuide(planner)
-        navigator = Navigator(guide)
+        navigator = Navigator(guide, NavigatorConfig(**settings.navigator))
         truth = TruthRecorder(sim)
         odometry = sim.odometry
         truth.context = lambda: {

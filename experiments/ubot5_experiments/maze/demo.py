@@ -15,7 +15,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="scripts/demo.sh maze", description=__doc__)
     parser.add_argument("--seed", type=int, default=0, help="maze seed (generate_maze)")
     parser.add_argument("--rtf", type=float, default=1.0,
-                        help="the simulator's real-time factor (at most; lockstep slows it as needed)")
+                        help="the simulator's real-time factor (at most: lockstep slows it)")
     parser.add_argument("--lockstep", type=float, default=0.05,
                         help="simulator lockstep timeout [s] (0: free-running)")
     parser.add_argument("--time-limit", type=float, default=300.0, help="simulated [s]")

@@ -4,6 +4,7 @@ Topics (relative names):
   in   odom               nav_msgs/Odometry (sensor QoS): pose in the grid frame
   in   contact_events     ubot5_interfaces/ContactEvent: a bump (stop, back up, wait for the
        planner's new path, go on); the planner node inserts the obstacle from the same event
+       (only events whose `source` is in `contact_sources`, when that is not empty)
   in   planner/path       nav_msgs/Path: the streamline to follow
   in   planner/goals      geometry_msgs/PoseArray (transient local): arrival check
   out  cmd_vel            geometry_msgs/Twist (reliable): body twist, at `control_rate_hz`

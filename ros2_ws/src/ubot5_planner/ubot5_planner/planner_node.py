@@ -4,6 +4,7 @@ Topics (relative names):
   in   odom               nav_msgs/Odometry (sensor QoS): the robot's pose in `grid_frame_id`
   in   contact_events     ubot5_interfaces/ContactEvent (reliable): each inserts an ellipse at
        the contact, transformed into the grid frame with the odometry pose nearest its stamp
+       (only events whose `source` is in `contact_sources`, when that is not empty)
   out  planner/grid       nav_msgs/OccupancyGrid (transient local): 0 free (also start and
        goal cells), 100 border or known obstacle, 70 obstacle sensed by a bump
   out  planner/potential  sensor_msgs/Image 32FC1 (transient local), the grid's geometry, row 0
