@@ -20,7 +20,7 @@ while [ $# -gt 0 ]; do
       source "$root/scripts/env.sh"
       set -u
       exec python -m ubot5_experiments.maze.demo "$@" ;;
-    -h|--help) sed -n '2,7p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,6p' "$0"; exit 0 ;;
     *) echo "unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
