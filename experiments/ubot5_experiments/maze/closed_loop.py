@@ -42,6 +42,7 @@ class TrialSettings:
     grid_cells: int = 75
     snapshot_period_s: float = 1.0
     navigator: dict = field(default_factory=dict)  # NavigatorConfig fields to change
+    posture: dict = field(default_factory=dict)  # joint name -> [rad] over the bumper posture
 
 
 @dataclass
@@ -167,7 +168,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
 
     settings = settings or TrialSettings()
     maze = generate_maze(seed)
-    posture = bumper_posture()
+    posture = {**bumper_posture(), **settings.posture}
     sim = Ubot5Simulator(SimConfig(physics_rate_hz=PHYSICS_RATE_HZ, mode="drive", seed=seed,
                                    initial_positions_rad=posture))
     chunk = int(round(PHYSICS_RATE_HZ / SAMPLE_RATE_HZ))

@@ -119,7 +119,7 @@ class FactorCache:
         elif start > width:
             factor = _refactor_tail(old.factor_band, band, start, width)
         else:
-            factor = _cholesky_band(band.copy())
+            factor = _cholesky_band(band)
             start = 0
         self.last_refactored_fraction = (n - start) / n
         self._banded = _BandedFactor(key, unknown, factor)
@@ -136,7 +136,7 @@ def _cholesky_band(band: np.ndarray) -> np.ndarray:
 def _refactor_tail(factor: np.ndarray, band: np.ndarray, start: int, width: int) -> np.ndarray:
     """U for `band` whose rows before `start` equal those the cached `factor` came from
     (updated in place)."""
-    tail = band[:, start:].copy()
+    tail = band[:, start:]  # Fortran order: a contiguous view, factored in place
     slot, col = np.indices((width + 1, width))
     inside = slot + col >= width  # in the first w columns: rows >= start only
     head = tail[:, :width]
@@ -261,7 +261,7 @@ def _banded_solve(rows, cols, height, width, inner, rhs, cache: FactorCache | No
         inner = inner[[2, 3, 0, 1]]  # offsets (+1, -1, +nx, -nx): swap the axes
     position = rows * width + cols
     n = height * width
-    band = np.zeros((width + 1, n))
+    band = np.zeros((width + 1, n), order="F")  # LAPACK layout: no copies
     band[width, :] = 1.0
     band[width, position] = 4.0
     right, up = inner[0], inner[2]
