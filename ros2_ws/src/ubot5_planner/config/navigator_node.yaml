@@ -13,6 +13,7 @@ navigator_node:
     backup_speed_m_s: 0.1
     turn_clearance_m: 0.34        # ... and on until walls felt are this far (turn sweep) [m]
     max_backup_distance_m: 0.35   # ... but never further [m]
+    backup_stall_s: 2.0           # ... and stop when blocked behind (< 1 cm in this long) [s]
     approach_speed_m_s: 0.2       # speed near walls felt before (= cruise: no slow-down) [m/s]
     approach_distance_m: 0.5      # "near" [m]
     lookahead_m: 0.2              # head for the path point this far ahead [m]

@@ -189,3 +189,22 @@ def test_approach_speed_near_walls_felt_before():
     assert near and max(near) <= 0.08 + 1e-9
     assert far and max(far) == pytest.approx(0.2, abs=1e-6)
     assert NavigatorConfig().approach_speed_m_s == NavigatorConfig().cruise_speed_m_s
+
+
+def test_backing_up_blocked_behind_ends_after_the_stall_time():
+    config = NavigatorConfig(backup_stall_s=2.0)
+    nav, robot = _bumped_navigator(config, [0.19, 0.0, 0.3])
+    blocked = Kinematic(*robot.pose)
+    blocked.move = lambda v, w, dt: None  # something behind: it cannot reverse
+    states = []
+    t = 0.0
+    for _ in range(int(10.0 / 0.02)):
+        out = nav.update(t, blocked.pose)
+        states.append((t, out.state))
+        t += 0.02
+        if out.state in ("driving", "turning", "no_path"):
+            break
+    backing = [t for t, state in states if state == "backing_up"]
+    assert backing and nav.state in ("driving", "turning")
+    assert 2.0 - 0.05 <= backing[-1] - backing[0] <= 2.0 + 0.1
+    assert nav.stats.inserted_contacts == 1

@@ -8,7 +8,8 @@ end-effector) it stops (braking at `bump_decel_m_s2`), backs up `backup_distance
 odometry along the gradient towards the high potential (facing downhill, reversing), and on
 until the circle the robot sweeps turning in place (`turn_clearance_m` from its centre: the
 end-effectors reach 0.28 m) is clear of every wall patch felt so far (at most
-`max_backup_distance_m`), then inserts every contact sensed since the bump into the planner,
+`max_backup_distance_m`; or until reversing gains less than 1 cm in `backup_stall_s`: something
+behind), then inserts every contact sensed since the bump into the planner,
 re-plans and goes on. Within `approach_distance_m` of a wall patch felt before it drives at
 `approach_speed_m_s` (a wall felt once makes its corners and neighbours likely near). Stops
 at a goal, or when no path is left.
@@ -63,6 +64,7 @@ class NavigatorConfig:
     max_contacts_per_bump: int = 4
     turn_clearance_m: float = 0.34  # end-effector sweep 0.28 m + margin
     max_backup_distance_m: float = 0.35
+    backup_stall_s: float = 2.0  # reversing that gains < 1 cm in this long ends (blocked behind)
     wall_patch_half_length_m: float = 0.25  # a contact stands for this much wall each side
     approach_speed_m_s: float = 0.2  # = cruise: no slow-down
     approach_distance_m: float = 0.5
@@ -175,6 +177,7 @@ class Navigator:
         self._start_time: float | None = None
         self._state_since = 0.0
         self._backup_from: tuple[float, float] | None = None
+        self._backup_progress = (0.0, 0.0)  # (distance reversed [m], when it last grew [s])
         self._wall_points: list[tuple[float, float]] = []  # felt walls, grid frame [m]
         self._wall_tangents: list[tuple[float, float]] = []
 
@@ -238,11 +241,15 @@ class Navigator:
             moving = abs(self._linear.value) > self.config.stopped_speed_m_s
             if not moving and now_s - self._state_since >= self.config.stop_settle_s:
                 self._backup_from = (x, y)
+                self._backup_progress = (0.0, now_s)
                 self._set("backing_up", now_s, "backing up")
         elif self.state == "backing_up":
             travelled = math.hypot(x - self._backup_from[0], y - self._backup_from[1])
             c = self.config
-            if travelled >= c.max_backup_distance_m or (
+            if travelled >= self._backup_progress[0] + 0.01:
+                self._backup_progress = (travelled, now_s)
+            stalled = now_s - self._backup_progress[1] >= c.backup_stall_s
+            if stalled or travelled >= c.max_backup_distance_m or (
                     travelled >= c.backup_distance_m
                     and self.wall_clearance_m(x, y) >= c.turn_clearance_m):
                 self.stats.inserted_contacts += self.guide.insert(self._contacts)

@@ -83,6 +83,7 @@ class NavigatorNode(Node):
                 linear_accel_m_s2=p["linear_accel_m_s2"], backup_distance_m=p["backup_distance_m"],
                 backup_speed_m_s=p["backup_speed_m_s"], turn_clearance_m=p["turn_clearance_m"],
                 max_backup_distance_m=p["max_backup_distance_m"],
+                backup_stall_s=p["backup_stall_s"],
                 approach_speed_m_s=p["approach_speed_m_s"],
                 approach_distance_m=p["approach_distance_m"])
             self.guide = PathGuide(p["lookahead_m"], p["goal_tolerance_m"])
@@ -151,6 +152,9 @@ class NavigatorNode(Node):
                                         "(turning in place sweeps 0.28 m) [m]", 0.0, 2.0),
             "max_backup_distance_m": declare("max_backup_distance_m", d.max_backup_distance_m,
                                              "never reverse further than this [m]", 0.0, 3.0),
+            "backup_stall_s": declare("backup_stall_s", d.backup_stall_s,
+                                      "stop reversing when it gains < 1 cm in this long "
+                                      "(blocked behind) [s]", 0.1, 60.0),
             "approach_speed_m_s": declare("approach_speed_m_s", d.approach_speed_m_s,
                                           "speed within approach_distance_m of a wall felt "
                                           "before (>= cruise: no slow-down) [m/s]", 0.01, 2.0),
