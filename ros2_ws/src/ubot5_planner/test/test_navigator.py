@@ -83,6 +83,7 @@ def test_bump_stops_backs_up_inserts_and_goes_around():
     assert "backing_up" in states
     backing = [o for o in outputs if o.state == "backing_up"]
     assert all(o.linear_m_s <= 1e-9 for o in backing)
+    assert all(abs(o.angular_rad_s) < 1e-9 for o in backing)  # straight back by default
     assert nav.stats.bumps == 1 and nav.stats.inserted_contacts == 1
     assert (planner.grid.labels == 2).sum() > 20
     assert nav.state in ("driving", "turning")

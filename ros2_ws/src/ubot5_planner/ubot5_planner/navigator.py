@@ -5,7 +5,9 @@ with a turn rate proportional to the heading error; turns in place (zero speed, 
 turn rate) when the error exceeds `turn_in_place_rad` until it is below `resume_drive_rad`;
 ramps the speed references linearly. On a bump (a contact event from a compliant
 end-effector) it stops (braking at `bump_decel_m_s2`), backs up `backup_distance_m` by
-odometry along the gradient towards the high potential (facing downhill, reversing), and on
+odometry, straight back along its heading (it retraces the strip its body just swept, which
+was free; `backup_turn_gain_per_s` > 0 turns it to face downhill while reversing, which swung
+the rear into a wall end in maze 5), and on
 until the circle the robot sweeps turning in place (`turn_clearance_m` from its centre: the
 end-effectors reach 0.28 m) is clear of every wall patch felt so far (at most
 `max_backup_distance_m`; or until reversing gains less than 1 cm in `backup_stall_s`: something
@@ -59,6 +61,7 @@ class NavigatorConfig:
     angular_accel_rad_s2: float = 3.0
     backup_distance_m: float = 0.15
     backup_speed_m_s: float = 0.1
+    backup_turn_gain_per_s: float = 0.0  # 0: reverse straight
     stop_settle_s: float = 0.4
     stopped_speed_m_s: float = 0.02
     max_contacts_per_bump: int = 4
@@ -306,7 +309,9 @@ class Navigator:
         return float(np.linalg.norm(offset - along[:, None] * tangents, axis=1).min())
 
     def _backup_turn(self, x: float, y: float, yaw: float) -> float:
-        """While reversing, keep facing downhill so the motion goes up the gradient."""
+        """While reversing, turn to face downhill (if `backup_turn_gain_per_s` > 0)."""
+        if self.config.backup_turn_gain_per_s == 0.0:
+            return 0.0
         try:
             heading = self.guide.heading(x, y)
         except NoPathError:
@@ -315,7 +320,7 @@ class Navigator:
         if abs(error) > math.pi / 2:
             return 0.0  # facing uphill already: reverse straight
         c = self.config
-        return float(np.clip(c.turn_gain_per_s * error, -c.max_turn_rate_rad_s,
+        return float(np.clip(c.backup_turn_gain_per_s * error, -c.max_turn_rate_rad_s,
                              c.max_turn_rate_rad_s))
 
     def _replan(self, now_s: float, pose) -> bool:

@@ -84,6 +84,7 @@ class NavigatorNode(Node):
                 backup_speed_m_s=p["backup_speed_m_s"], turn_clearance_m=p["turn_clearance_m"],
                 max_backup_distance_m=p["max_backup_distance_m"],
                 backup_stall_s=p["backup_stall_s"],
+                backup_turn_gain_per_s=p["backup_turn_gain_per_s"],
                 approach_speed_m_s=p["approach_speed_m_s"],
                 approach_distance_m=p["approach_distance_m"])
             self.guide = PathGuide(p["lookahead_m"], p["goal_tolerance_m"])
@@ -152,6 +153,11 @@ class NavigatorNode(Node):
                                         "(turning in place sweeps 0.28 m) [m]", 0.0, 2.0),
             "max_backup_distance_m": declare("max_backup_distance_m", d.max_backup_distance_m,
                                              "never reverse further than this [m]", 0.0, 3.0),
+            "backup_turn_gain_per_s": declare("backup_turn_gain_per_s",
+                                              d.backup_turn_gain_per_s,
+                                              "turn towards downhill while reversing (0: "
+                                              "straight back over the strip just driven) "
+                                              "[1/s]", 0.0, 20.0),
             "backup_stall_s": declare("backup_stall_s", d.backup_stall_s,
                                       "stop reversing when it gains < 1 cm in this long "
                                       "(blocked behind) [s]", 0.1, 60.0),
