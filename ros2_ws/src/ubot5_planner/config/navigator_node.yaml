@@ -11,7 +11,7 @@ navigator_node:
     linear_accel_m_s2: 0.4        # speed reference ramp [m/s^2]
     backup_distance_m: 0.15       # reverse this far after a bump [m]
     backup_speed_m_s: 0.1
-    backup_turn_gain_per_s: 0.0   # 0: reverse straight (over the strip just driven) [1/s]
+    backup_turn_gain_per_s: 1.5   # turn to face downhill while reversing (0: straight) [1/s]
     turn_clearance_m: 0.34        # ... and on until walls felt are this far (turn sweep) [m]
     max_backup_distance_m: 0.35   # ... but never further [m]
     backup_stall_s: 2.0           # ... and stop when blocked behind (< 1 cm in this long) [s]

@@ -83,7 +83,6 @@ def test_bump_stops_backs_up_inserts_and_goes_around():
     assert "backing_up" in states
     backing = [o for o in outputs if o.state == "backing_up"]
     assert all(o.linear_m_s <= 1e-9 for o in backing)
-    assert all(abs(o.angular_rad_s) < 1e-9 for o in backing)  # straight back by default
     assert nav.stats.bumps == 1 and nav.stats.inserted_contacts == 1
     assert (planner.grid.labels == 2).sum() > 20
     assert nav.state in ("driving", "turning")
@@ -209,3 +208,11 @@ def test_backing_up_blocked_behind_ends_after_the_stall_time():
     assert backing and nav.state in ("driving", "turning")
     assert 2.0 - 0.05 <= backing[-1] - backing[0] <= 2.0 + 0.1
     assert nav.stats.inserted_contacts == 1
+
+
+def test_reversing_straight_when_the_backup_turn_gain_is_zero():
+    nav, robot = _bumped_navigator(NavigatorConfig(backup_turn_gain_per_s=0.0), [0.19, 0.1, 0.3])
+    robot.pose[2] = 0.6  # not facing downhill: with a gain it would turn while reversing
+    outputs, _ = _run(nav, robot, 10.0, until=lambda: nav.state in ("driving", "turning"))
+    backing = [o for o in outputs if o.state == "backing_up"]
+    assert backing and all(abs(o.angular_rad_s) < 1e-9 for o in backing)

@@ -5,9 +5,10 @@ with a turn rate proportional to the heading error; turns in place (zero speed, 
 turn rate) when the error exceeds `turn_in_place_rad` until it is below `resume_drive_rad`;
 ramps the speed references linearly. On a bump (a contact event from a compliant
 end-effector) it stops (braking at `bump_decel_m_s2`), backs up `backup_distance_m` by
-odometry, straight back along its heading (it retraces the strip its body just swept, which
-was free; `backup_turn_gain_per_s` > 0 turns it to face downhill while reversing, which swung
-the rear into a wall end in maze 5), and on
+odometry along the gradient towards the high potential (turning to face downhill while
+reversing, gain `backup_turn_gain_per_s`; 0 reverses straight, over the strip just driven:
+that avoided a rear wheel swung into a wall end in maze 5 but made mazes 8 and 10 much longer
+in the experiment), and on
 until the circle the robot sweeps turning in place (`turn_clearance_m` from its centre: the
 end-effectors reach 0.28 m) is clear of every wall patch felt so far (at most
 `max_backup_distance_m`; or until reversing gains less than 1 cm in `backup_stall_s`: something
@@ -61,7 +62,7 @@ class NavigatorConfig:
     angular_accel_rad_s2: float = 3.0
     backup_distance_m: float = 0.15
     backup_speed_m_s: float = 0.1
-    backup_turn_gain_per_s: float = 0.0  # 0: reverse straight
+    backup_turn_gain_per_s: float = 1.5  # 0: reverse straight
     stop_settle_s: float = 0.4
     stopped_speed_m_s: float = 0.02
     max_contacts_per_bump: int = 4
@@ -311,7 +312,7 @@ class Navigator:
     def _backup_turn(self, x: float, y: float, yaw: float) -> float:
         """While reversing, turn to face downhill (if `backup_turn_gain_per_s` > 0)."""
         if self.config.backup_turn_gain_per_s == 0.0:
-            return 0.0
+            return 0.0  # straight back
         try:
             heading = self.guide.heading(x, y)
         except NoPathError:
