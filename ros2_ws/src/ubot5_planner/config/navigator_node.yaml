@@ -11,9 +11,16 @@ navigator_node:
     linear_accel_m_s2: 0.4        # speed reference ramp [m/s^2]
     backup_distance_m: 0.15       # reverse this far after a bump [m]
     backup_speed_m_s: 0.1
+    backup_turn_gain_per_s: 1.5   # turn to face downhill while reversing (0: straight) [1/s]
+    turn_clearance_m: 0.34        # ... and on until walls felt are this far (turn sweep) [m]
+    max_backup_distance_m: 0.35   # ... but never further [m]
+    backup_stall_s: 2.0           # ... and stop when blocked behind (< 1 cm in this long) [s]
+    approach_speed_m_s: 0.2       # speed near walls felt before (= cruise: no slow-down) [m/s]
+    approach_distance_m: 0.5      # "near" [m]
     lookahead_m: 0.2              # head for the path point this far ahead [m]
     goal_tolerance_m: 0.15
     control_rate_hz: 50.0
     use_compliance: true          # compliance_controller_node's {arm}/set_control_mode
     bumper_posture_file: ""       # empty: ubot5_force's config/bumper_posture.yaml
     service_timeout_s: 2.0
+    contact_sources: ""          # ContactEvent sources taken as bumps, comma-separated ("": all)

@@ -4,6 +4,7 @@ Topics (relative names):
   in   odom               nav_msgs/Odometry (sensor QoS): pose in the grid frame
   in   contact_events     ubot5_interfaces/ContactEvent: a bump (stop, back up, wait for the
        planner's new path, go on); the planner node inserts the obstacle from the same event
+       (only events whose `source` is in `contact_sources`, when that is not empty)
   in   planner/path       nav_msgs/Path: the streamline to follow
   in   planner/goals      geometry_msgs/PoseArray (transient local): arrival check
   out  cmd_vel            geometry_msgs/Twist (reliable): body twist, at `control_rate_hz`
@@ -79,7 +80,12 @@ class NavigatorNode(Node):
                 turn_in_place_rad=p["turn_in_place_rad"], resume_drive_rad=p["resume_drive_rad"],
                 turn_in_place_rate_rad_s=p["turn_in_place_rate_rad_s"],
                 linear_accel_m_s2=p["linear_accel_m_s2"], backup_distance_m=p["backup_distance_m"],
-                backup_speed_m_s=p["backup_speed_m_s"])
+                backup_speed_m_s=p["backup_speed_m_s"], turn_clearance_m=p["turn_clearance_m"],
+                max_backup_distance_m=p["max_backup_distance_m"],
+                backup_stall_s=p["backup_stall_s"],
+                backup_turn_gain_per_s=p["backup_turn_gain_per_s"],
+                approach_speed_m_s=p["approach_speed_m_s"],
+                approach_distance_m=p["approach_distance_m"])
             self.guide = PathGuide(p["lookahead_m"], p["goal_tolerance_m"])
         except (NavigatorError, ValueError) as exc:
             raise ParameterValueError(str(exc)) from exc
@@ -140,6 +146,25 @@ class NavigatorNode(Node):
                                          "reverse this far after a bump [m]", 0.0, 2.0),
             "backup_speed_m_s": declare("backup_speed_m_s", d.backup_speed_m_s,
                                         "reversing speed [m/s]", 0.01, 1.0),
+            "turn_clearance_m": declare("turn_clearance_m", d.turn_clearance_m,
+                                        "after a bump, back up (beyond backup_distance_m) "
+                                        "until every wall felt is this far from the centre "
+                                        "(turning in place sweeps 0.28 m) [m]", 0.0, 2.0),
+            "max_backup_distance_m": declare("max_backup_distance_m", d.max_backup_distance_m,
+                                             "never reverse further than this [m]", 0.0, 3.0),
+            "backup_turn_gain_per_s": declare("backup_turn_gain_per_s",
+                                              d.backup_turn_gain_per_s,
+                                              "turn towards downhill while reversing (0: "
+                                              "straight back over the strip just driven) "
+                                              "[1/s]", 0.0, 20.0),
+            "backup_stall_s": declare("backup_stall_s", d.backup_stall_s,
+                                      "stop reversing when it gains < 1 cm in this long "
+                                      "(blocked behind) [s]", 0.1, 60.0),
+            "approach_speed_m_s": declare("approach_speed_m_s", d.approach_speed_m_s,
+                                          "speed within approach_distance_m of a wall felt "
+                                          "before (>= cruise: no slow-down) [m/s]", 0.01, 2.0),
+            "approach_distance_m": declare("approach_distance_m", d.approach_distance_m,
+                                           "see approach_speed_m_s [m]", 0.0, 5.0),
             "lookahead_m": declare("lookahead_m", 0.2,
                                    "head for the path point this far ahead [m]", 0.01, 5.0),
             "goal_tolerance_m": declare("goal_tolerance_m", 0.15,
@@ -153,6 +178,10 @@ class NavigatorNode(Node):
             "service_timeout_s": declare("service_timeout_s", 2.0,
                                          "wait this long for the compliance services [s]",
                                          0.0, 60.0),
+            "contact_sources": declare("contact_sources", "",
+                                       "comma-separated ContactEvent sources taken as bumps "
+                                       "(e.g. 'deflection': the compliance controller's, as in "
+                                       "the maze experiment); empty: every source"),
         }
 
     def _now(self) -> float:
@@ -184,6 +213,9 @@ class NavigatorNode(Node):
 
     def _on_contact(self, msg: ContactEvent) -> None:
         if self._pose is None or not self._running:
+            return
+        wanted = {s.strip() for s in self._p["contact_sources"].split(",") if s.strip()}
+        if wanted and msg.source not in wanted:
             return
         point = [msg.contact_point.x, msg.contact_point.y, msg.contact_point.z]
         normal = [msg.contact_normal.x, msg.contact_normal.y, msg.contact_normal.z]

@@ -4,6 +4,7 @@ Topics (relative names):
   in   odom               nav_msgs/Odometry (sensor QoS): the robot's pose in `grid_frame_id`
   in   contact_events     ubot5_interfaces/ContactEvent (reliable): each inserts an ellipse at
        the contact, transformed into the grid frame with the odometry pose nearest its stamp
+       (only events whose `source` is in `contact_sources`, when that is not empty)
   out  planner/grid       nav_msgs/OccupancyGrid (transient local): 0 free (also start and
        goal cells), 100 border or known obstacle, 70 obstacle sensed by a bump
   out  planner/potential  sensor_msgs/Image 32FC1 (transient local), the grid's geometry, row 0
@@ -52,6 +53,12 @@ _POSE_HISTORY_S = 5.0
 
 class ParameterValueError(ValueError):
     """A parameter out of its documented domain."""
+
+
+def _source_taken(source: str, sources: str) -> bool:
+    """Whether a ContactEvent source is in the comma-separated list (empty: all)."""
+    wanted = {s.strip() for s in sources.split(",") if s.strip()}
+    return not wanted or source in wanted
 
 
 def _yaw(q) -> float:
@@ -127,6 +134,10 @@ class PlannerNode(Node):
             "path_rate_hz": declare("path_rate_hz", 2.0,
                                     "streamline from the latest pose this often [Hz]; 0 = only "
                                     "after changes", 0.0, 100.0),
+            "contact_sources": declare("contact_sources", "",
+                                       "comma-separated ContactEvent sources taken as bumps "
+                                       "(e.g. 'deflection': the compliance controller's, as in "
+                                       "the maze experiment); empty: every source"),
         }
         if not p["grid_frame_id"] or not p["base_frame_id"]:
             raise ParameterValueError("frame ids must not be empty")
@@ -165,6 +176,8 @@ class PlannerNode(Node):
         return self._poses[j][1]
 
     def _on_contact(self, msg: ContactEvent) -> None:
+        if not _source_taken(msg.source, self._p["contact_sources"]):
+            return
         if msg.header.frame_id and msg.header.frame_id != self._p["base_frame_id"]:
             self._warn("contact frame", f"contact in frame '{msg.header.frame_id}', expected "
                                         f"'{self._p['base_frame_id']}': ignored")
