@@ -25,22 +25,14 @@ set +u
 source "$root/scripts/env.sh"
 set -u
 
-share() { python -c "from ament_index_python.packages import get_package_share_directory as d; print(d('$1'))"; }
-prefix() { python -c "from ament_index_python.packages import get_package_prefix as d; print(d('$1'))"; }
-
-pids=()
-cleanup() {
-  for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-}
-trap cleanup EXIT INT TERM
+# shellcheck source=/dev/null
+source "$root/scripts/lib/processes.sh"
 
 if [ "$stack" = 1 ]; then
   logs="${UBOT5_LOG_DIR:-$root/results/console_logs}"
   mkdir -p "$logs"
   echo "[console] starting the simulator in $sim_mode mode (log: $logs/sim.log)"
-  "$root/scripts/sim.sh" -p "mode:=$sim_mode" > "$logs/sim.log" 2>&1 &
-  pids+=($!)
+  start_background "$logs/sim.log" "$root/scripts/sim.sh" -p "mode:=$sim_mode"
   start_node() {  # package executable: started when installed, with its config file if any
     local exe
     exe="$(prefix "$1")/lib/$1/$2"
@@ -48,8 +40,7 @@ if [ "$stack" = 1 ]; then
     local params=()
     [ -f "$(share "$1")/config/$2.yaml" ] && params=(--ros-args --params-file "$(share "$1")/config/$2.yaml")
     echo "[console] starting $2 (log: $logs/$2.log)"
-    ros2 run "$1" "$2" "${params[@]}" > "$logs/$2.log" 2>&1 &
-    pids+=($!)
+    start_background "$logs/$2.log" ros2 run "$1" "$2" "${params[@]}"
   }
   start_node ubot5_driver motor_interface_node
   start_node ubot5_force force_estimator_node

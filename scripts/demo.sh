@@ -31,26 +31,15 @@ set -u
 logs="${UBOT5_LOG_DIR:-$root/results/demo_logs}"
 mkdir -p "$logs"
 
-pids=()
-cleanup() {
-  for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-}
-trap cleanup EXIT INT TERM
+# shellcheck source=/dev/null
+source "$root/scripts/lib/processes.sh"
 
 echo "[demo] starting the simulator (log: $logs/sim.log)"
-"$root/scripts/sim.sh" > "$logs/sim.log" 2>&1 &
-pids+=($!)
-if ! timeout 30 ros2 topic echo /joint_states --once > /dev/null 2>&1; then
-  echo "[demo] the simulator did not come up; its log:" >&2
-  cat "$logs/sim.log" >&2
-  exit 1
-fi
+start_background "$logs/sim.log" "$root/scripts/sim.sh"
+wait_for_simulator demo "$logs/sim.log"
 echo "[demo] simulator up; starting the posture sequence (log: $logs/posture_player.log)"
-ros2 run ubot5_driver posture_player --ros-args \
-  --params-file "$(python -c 'from ament_index_python.packages import get_package_share_directory as d; print(d("ubot5_driver"))')/config/posture_player.yaml" \
-  > "$logs/posture_player.log" 2>&1 &
-pids+=($!)
+start_background "$logs/posture_player.log" ros2 run ubot5_driver posture_player \
+  --ros-args --params-file "$(share ubot5_driver)/config/posture_player.yaml"
 cat <<MSG
 
 [demo] The arms are moving. In another terminal (after 'source scripts/env.sh') try:

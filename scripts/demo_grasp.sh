@@ -25,38 +25,22 @@ set -u
 logs="${UBOT5_LOG_DIR:-$root/results/demo_logs}"
 mkdir -p "$logs"
 
-pids=()
-cleanup() {
-  for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-}
-trap cleanup EXIT INT TERM
-
-share() { python -c "from ament_index_python.packages import get_package_share_directory as d; print(d('$1'))"; }
+# shellcheck source=/dev/null
+source "$root/scripts/lib/processes.sh"
 
 echo "[grasp demo] simulator (seed $seed, real-time factor $rtf; log: $logs/grasp_sim.log)"
-"$root/scripts/sim.sh" -p "seed:=$seed" -p "real_time_factor:=$rtf" > "$logs/grasp_sim.log" 2>&1 &
-pids+=($!)
-if ! timeout 30 ros2 topic echo /joint_states --once > /dev/null 2>&1; then
-  echo "[grasp demo] the simulator did not come up; its log:" >&2
-  cat "$logs/grasp_sim.log" >&2
-  exit 1
-fi
+start_background "$logs/grasp_sim.log" \
+  "$root/scripts/sim.sh" -p "seed:=$seed" -p "real_time_factor:=$rtf"
+wait_for_simulator "grasp demo" "$logs/grasp_sim.log"
 echo "[grasp demo] motor interface, compliance controller, force estimator, grasp server"
-ros2 run ubot5_driver motor_interface_node > "$logs/grasp_gateway.log" 2>&1 &
-pids+=($!)
-ros2 run ubot5_driver compliance_controller_node --ros-args \
-  --params-file "$(share ubot5_driver)/config/compliance_controller_node.yaml" \
-  -p use_sim_time:=true -p age_reference:=clock -p current_limit_fraction:=2.0 \
-  > "$logs/grasp_compliance.log" 2>&1 &
-pids+=($!)
-ros2 run ubot5_force force_estimator_node --ros-args \
-  --params-file "$(share ubot5_force)/config/force_estimator_node.yaml" \
-  > "$logs/grasp_estimator.log" 2>&1 &
-pids+=($!)
-ros2 run ubot5_grasp grasp --ros-args --params-file "$(share ubot5_grasp)/config/grasp.yaml" \
-  > "$logs/grasp_server.log" 2>&1 &
-pids+=($!)
+start_background "$logs/grasp_gateway.log" ros2 run ubot5_driver motor_interface_node
+start_background "$logs/grasp_compliance.log" ros2 run ubot5_driver compliance_controller_node \
+  --ros-args --params-file "$(share ubot5_driver)/config/compliance_controller_node.yaml" \
+  -p use_sim_time:=true -p age_reference:=clock -p current_limit_fraction:=2.0
+start_background "$logs/grasp_estimator.log" ros2 run ubot5_force force_estimator_node \
+  --ros-args --params-file "$(share ubot5_force)/config/force_estimator_node.yaml"
+start_background "$logs/grasp_server.log" ros2 run ubot5_grasp grasp \
+  --ros-args --params-file "$(share ubot5_grasp)/config/grasp.yaml"
 for arm in left right; do
   if ! timeout 40 ros2 topic echo "/${arm}_arm/compliance_state" --once > /dev/null 2>&1; then
     echo "[grasp demo] no ${arm}_arm/compliance_state; the controller's log:" >&2
