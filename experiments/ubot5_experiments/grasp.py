@@ -109,6 +109,22 @@ def compliance_config():
                             current_limit_fraction=CURRENT_LIMIT_FRACTION)
 
 
+def grasp_settings():
+    """The grasp machine's settings as the `grasp` node runs them (its YAML file)."""
+    import dataclasses
+
+    import yaml
+    from ament_index_python.packages import get_package_share_directory
+    from ubot5_grasp.grasp_settings import GraspSettings
+
+    path = Path(get_package_share_directory("ubot5_grasp")) / "config" / "grasp.yaml"
+    p = yaml.safe_load(path.read_text())["grasp"]["ros__parameters"]
+    values = {f.name: p[f.name] for f in dataclasses.fields(GraspSettings) if f.name in p}
+    values["default_center_m"] = tuple(values.get("default_center_m",
+                                                  GraspSettings().default_center_m))
+    return GraspSettings(**values)
+
+
 def _gains(path: str | None):
     if path is None:
         return None, None
@@ -128,7 +144,8 @@ def _run_task(task: _Task):
         return task.index, run_balancing_trial(task.seed, task.spec, None, compliance_config(),
                                                gains, estimator_gains,
                                                load_model=task.load_model)
-    log = run_trial(task.seed, task.spec, None, compliance_config(), gains, estimator_gains)
+    log = run_trial(task.seed, task.spec, grasp_settings(), compliance_config(), gains,
+                    estimator_gains)
     return task.index, log
 
 

@@ -30,7 +30,7 @@ grasp:
     residual_threshold: 0.006
     max_probes: 8
     step_gain: 1.2
-    max_step_rad: 0.436332
+    max_step_rad: 0.4363323129985824  # 25 deg
     retract_speed_m_s: 0.08
     retract_tolerance_m: 0.015
     max_replan_shift_m: 0.12

@@ -371,3 +371,63 @@ def test_a_slow_take_up_until_the_object_leaves_its_support_then_the_lift_speed(
     assert rates[0.01][0] == pytest.approx(0.01, rel=0.05)
     assert rates[0.01][1] == pytest.approx(0.05, rel=0.05)
     assert rates[0.0][0] == pytest.approx(0.05, rel=0.05)
+
+
+class PushRecorder:
+    """The pushes ordered per arm: (time [s], direction, magnitude [N]), and push cancels."""
+
+    def __init__(self):
+        self.pushes = {arm: [] for arm in ARMS}
+        self.cancels = {arm: [] for arm in ARMS}
+
+    def __call__(self, t, out):
+        for arm, order in out.orders.items():
+            if order.push is not None:
+                self.pushes[arm].append((t, order.push.direction.copy(), order.push.magnitude_n))
+            if order.cancel_push:
+                self.cancels[arm].append(t)
+
+
+def test_recording_the_landing_needs_one_push_per_probe_all_one_way():
+    """record_landing: the chord runs from where the probe landed to where one push left the
+    end-effector, so one push per probe does (the thesis needs three, alternating)."""
+    plant = FakeArms(np.array([0.28, 0.02]), rho=0.14, mu=1.0)
+    # 8 N against 3 N of friction: the arm slides ~2 cm and the spring pulls it back to ~1.2.
+    machine = GraspMachine(GraspSettings(hold_s=0.5, record_landing=True, push_count=1,
+                                         push_force_n=8.0, push_force_max_n=8.0))
+    machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
+    recorder = PushRecorder()
+    rows = []
+
+    def on_step(t, out):
+        recorder(t, out)
+        if out.record is not None:
+            rows.append(out.record)
+
+    _, outputs = run(machine, plant, 200.0, on_step=on_step)
+    outcome = outputs[-1].outcome
+    assert outcome is not None and outcome.success, outcome
+    # One push per probe, one more when the spring pulled the arm back to a short chord
+    # (the thesis: three per probe, up to four here).
+    pushes = recorder.pushes["left"]
+    assert outcome.probes_used <= len(pushes) <= 2 * outcome.probes_used
+    for r in rows:
+        assert max(true_theta_error_deg(plant, r)) < 3.0
+        for contact in r.contacts:
+            assert contact.spread_m >= GraspSettings().min_chord_m
+    # Within a probe all pushes go the same way: a short chord is lengthened, not re-crossed.
+    machine = GraspMachine(GraspSettings(hold_s=0.5, record_landing=True, push_count=1,
+                                         min_chord_m=0.03, max_extra_pushes=2, max_probes=1))
+    machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
+    plant = FakeArms(np.array([0.26, 0.0]), rho=0.14, mu=0.5)
+    recorder = PushRecorder()
+    run(machine, plant, 100.0, on_step=recorder)
+    directions = [d for _, d, _ in recorder.pushes["left"]]
+    assert len(directions) == 3
+    assert all(d @ directions[0] > 0.9 for d in directions)
+
+
+def test_push_count_one_needs_record_landing():
+    with pytest.raises(GraspSettingsError):
+        GraspSettings(push_count=1)
+    GraspSettings(push_count=1, record_landing=True)
