@@ -1,6 +1,7 @@
 """The grasp state machine against an idealised pair of compliant point arms and a round object
 (a fake plant: exact kinematics, Coulomb friction at the contact, no dynamics)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -373,61 +374,43 @@ def test_a_slow_take_up_until_the_object_leaves_its_support_then_the_lift_speed(
     assert rates[0.0][0] == pytest.approx(0.05, rel=0.05)
 
 
-class PushRecorder:
-    """The pushes ordered per arm: (time [s], direction, magnitude [N]), and push cancels."""
-
-    def __init__(self):
-        self.pushes = {arm: [] for arm in ARMS}
-        self.cancels = {arm: [] for arm in ARMS}
-
-    def __call__(self, t, out):
-        for arm, order in out.orders.items():
-            if order.push is not None:
-                self.pushes[arm].append((t, order.push.direction.copy(), order.push.magnitude_n))
-            if order.cancel_push:
-                self.cancels[arm].append(t)
-
-
-def test_recording_the_landing_needs_one_push_per_probe_all_one_way():
-    """record_landing: the chord runs from where the probe landed to where one push left the
-    end-effector, so one push per probe does (the thesis needs three, alternating)."""
-    plant = FakeArms(np.array([0.28, 0.02]), rho=0.14, mu=1.0)
-    # 8 N against 3 N of friction: the arm slides ~2 cm and the spring pulls it back to ~1.2.
-    machine = GraspMachine(GraspSettings(hold_s=0.5, record_landing=True, push_count=1,
-                                         push_force_n=8.0, push_force_max_n=8.0))
+def test_two_pushes_per_probe_record_the_positions_after_the_first_and_second():
+    """push_count 2 (the node's YAML): one stick-slip crossing of the contact per probe instead
+    of the thesis's two; the chord between the positions after the 1st and 2nd push."""
+    plant = FakeArms(np.array([0.28, 0.02]), rho=0.14, mu=0.5)
+    machine = GraspMachine(GraspSettings(hold_s=0.5, push_count=2))
     machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
-    recorder = PushRecorder()
+    directions = {arm: [] for arm in ARMS}
     rows = []
 
     def on_step(t, out):
-        recorder(t, out)
+        for arm, order in out.orders.items():
+            if order.push is not None:
+                directions[arm].append(order.push.direction.copy())
         if out.record is not None:
             rows.append(out.record)
 
     _, outputs = run(machine, plant, 200.0, on_step=on_step)
     outcome = outputs[-1].outcome
     assert outcome is not None and outcome.success, outcome
-    # One push per probe, one more when the spring pulled the arm back to a short chord
-    # (the thesis: three per probe, up to four here).
-    pushes = recorder.pushes["left"]
-    assert outcome.probes_used <= len(pushes) <= 2 * outcome.probes_used
+    for arm in ARMS:  # 2 per probe (the chord is long enough here: no extra push)
+        pushes = directions[arm]
+        assert len(pushes) == 2 * outcome.probes_used
+        assert all(a @ b < 0 for a, b in zip(pushes, pushes[1:]))  # alternating
     for r in rows:
         assert max(true_theta_error_deg(plant, r)) < 3.0
-        for contact in r.contacts:
-            assert contact.spread_m >= GraspSettings().min_chord_m
-    # Within a probe all pushes go the same way: a short chord is lengthened, not re-crossed.
-    machine = GraspMachine(GraspSettings(hold_s=0.5, record_landing=True, push_count=1,
-                                         min_chord_m=0.03, max_extra_pushes=2, max_probes=1))
-    machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
-    plant = FakeArms(np.array([0.26, 0.0]), rho=0.14, mu=0.5)
-    recorder = PushRecorder()
-    run(machine, plant, 100.0, on_step=recorder)
-    directions = [d for _, d, _ in recorder.pushes["left"]]
-    assert len(directions) == 3
-    assert all(d @ directions[0] > 0.9 for d in directions)
+        assert all(c.spread_m >= GraspSettings().min_chord_m for c in r.contacts)
 
 
-def test_push_count_one_needs_record_landing():
-    with pytest.raises(GraspSettingsError):
-        GraspSettings(push_count=1)
-    GraspSettings(push_count=1, record_landing=True)
+def test_the_node_yaml_sets_every_grasp_setting_validly():
+    from pathlib import Path
+
+    import yaml
+
+    path = Path(__file__).resolve().parents[1] / "config" / "grasp.yaml"
+    p = yaml.safe_load(path.read_text())["grasp"]["ros__parameters"]
+    names = [f.name for f in dataclasses.fields(GraspSettings)]
+    assert sorted(set(names) - set(p)) == []
+    values = {n: p[n] for n in names}
+    values["default_center_m"] = tuple(values["default_center_m"])
+    GraspSettings(**values)  # raises on a value out of range

@@ -109,25 +109,17 @@ def force_normal(force_samples_n, min_force_n: float = 0.5) -> np.ndarray | None
 
 def estimate_contact(recorded_positions_m, equilibrium_m, sphere_radius_m: float,
                      force_samples_n=None, min_force_n: float = 0.5,
-                     min_chord_m: float = 0.01, use_chord: bool = True,
-                     displacement_from_m=None) -> ContactEstimate:
+                     min_chord_m: float = 0.01, use_chord: bool = True) -> ContactEstimate:
     """The contact from the positions recorded after the 2nd and 3rd pushes (any number >= 1
     is accepted): the thesis's mean position and displacement normal, the chord normal (used
     when `use_chord` and the chord is long enough), and the force normal when force samples
-    are given. `displacement_from_m`: the position the displacement normal starts from instead
-    of the mean (where the probe landed, when the recorded chord starts there: the mean lies
-    off the probe's line then); it is also the contact when the chord normal is not used."""
-    mean, displacement = displacement_contact(recorded_positions_m, equilibrium_m,
-                                              sphere_radius_m)
-    if displacement_from_m is not None:
-        start, displacement = displacement_contact([displacement_from_m], equilibrium_m,
-                                                   sphere_radius_m)
+    are given."""
+    position, displacement = displacement_contact(recorded_positions_m, equilibrium_m,
+                                                  sphere_radius_m)
     points = _points(recorded_positions_m, "recorded positions")
     spread = float(np.linalg.norm(points[-1] - points[0]))
     chord = chord_normal(points, equilibrium_m, min_chord_m)
-    use = use_chord and chord is not None
-    normal = chord if use else displacement
-    position = mean if use or displacement_from_m is None else start
+    normal = chord if use_chord and chord is not None else displacement
     try:
         theta = contact_angle_rad(normal)
     except ResidualError as exc:

@@ -200,8 +200,6 @@ class _ProbeArm:
     recorded: list = field(default_factory=list)
     forces: list = field(default_factory=list)
     push_n: float = 0.0  # this arm's push magnitude now [N]
-    push_dir: np.ndarray | None = None  # this push's direction (unit, tangential)
-    landing_m: np.ndarray | None = None  # the end-effector where the approach left it
     settled_m: np.ndarray | None = None  # where the last push left the end-effector
     settled: list = field(default_factory=list)  # positions after each push
     push_forces: list = field(default_factory=list)  # (push index, sensed force)
@@ -552,14 +550,12 @@ class GraspMachine:
             p = self._probe[arm]
             p.push_n = self.settings.push_force_n
             p.settled_m = self._sense[arm].endpoint_m.copy()
-            p.landing_m = p.settled_m.copy()
             p.settled = []
         self._start_push(t_s)
 
     def _start_push(self, t_s: float) -> None:
         s = self.settings
-        one_way = s.record_landing or self._push_index % 2 == 0
-        sign = 1.0 if one_way else -1.0
+        sign = 1.0 if self._push_index % 2 == 0 else -1.0
         for arm in ARMS:
             a = self._sense[arm]
             try:
@@ -567,10 +563,8 @@ class GraspMachine:
             except ContactEstimateError:
                 normal = self._probe[arm].direction
             tangent = np.cross(Z_AXIS, normal)
-            p = self._probe[arm]
-            if not (s.record_landing and self._push_index > 0):  # one way: the first's
-                p.push_dir = sign * tangent
-            self._order(arm).push = Push(p.push_dir, p.push_n, s.push_ramp_s, s.push_hold_s)
+            self._order(arm).push = Push(sign * tangent, self._probe[arm].push_n,
+                                         s.push_ramp_s, s.push_hold_s)
         self._push_start = t_s
 
     def _run_push(self, t_s: float, sense) -> None:
@@ -599,28 +593,18 @@ class GraspMachine:
             p.settled_m = x
             p.settled.append(x)
         self._push_index += 1
-        chords = {a: self._chord_ends(a) for a in ARMS}
-        short = any(ends is None or float(np.linalg.norm(ends[1] - ends[0])) < s.min_chord_m
-                    for ends in chords.values())
+        short = any(float(np.linalg.norm(self._probe[a].settled[-1] - self._probe[a].settled[-2]))
+                    < s.min_chord_m for a in ARMS) if self._push_index >= 2 else True
         extra = self._push_index < s.push_count + s.max_extra_pushes
         if self._push_index < s.push_count or (short and extra):
             self._start_push(t_s)
             return
-        # The force normal: the rests after the pushes whose positions are recorded.
-        first = self._push_index - (1 if s.record_landing else 2)
+        first = self._push_index - 2  # positions after the last two pushes
         for arm in ARMS:
             p = self._probe[arm]
-            p.recorded = list(chords[arm])
+            p.recorded = p.settled[-2:]
             p.forces = [f for k, f in p.push_forces if k >= first]
         self._estimate(t_s, sense)
-
-    def _chord_ends(self, arm: str) -> tuple | None:
-        """The two recorded positions: after the last two pushes, or (`record_landing`) where
-        the probe landed and where the last push left the end-effector (None: too few)."""
-        p = self._probe[arm]
-        if self.settings.record_landing:
-            return (p.landing_m, p.settled[-1]) if p.settled else None
-        return (p.settled[-2], p.settled[-1]) if len(p.settled) >= 2 else None
 
     def _estimate(self, t_s: float, sense) -> None:
         s = self.settings
@@ -630,8 +614,7 @@ class GraspMachine:
                 p = self._probe[arm]
                 estimates.append(estimate_contact(
                     p.recorded, sense[arm].equilibrium_m, s.sphere_radius_m, p.forces or None,
-                    min_chord_m=s.min_chord_m, use_chord=s.normal_source == "chord",
-                    displacement_from_m=p.landing_m if s.record_landing else None))
+                    min_chord_m=s.min_chord_m, use_chord=s.normal_source == "chord"))
         except ContactEstimateError as exc:
             self._fail(t_s, REASON_LIMITS, f"contact estimate failed: {exc}")
             return

@@ -122,8 +122,7 @@ class GraspNode(Node):
                 values[f.name] = declare(f.name, default, text, float(low), float(high))
             else:
                 values[f.name] = declare(f.name, default, text)
-                if (isinstance(default, int) and not isinstance(default, bool)
-                        and not low <= values[f.name] <= high):
+                if isinstance(default, int) and not low <= values[f.name] <= high:
                     raise GraspSettingsError(f"{f.name} = {values[f.name]} outside "
                                              f"[{low}, {high}]")
         return p, GraspSettings(**values)

@@ -39,10 +39,6 @@ class GraspSettings:
     push_hold_s: float = 0.0
     push_settle_s: float = 0.3
     push_count: int = 3  # positions recorded after the last two
-    # True: the position where the probe landed is the chord's first end and the last push's
-    # the other; all pushes go the same way (push_count may be 1). False: the thesis's
-    # alternating pushes, positions after the last two recorded.
-    record_landing: bool = False
     # Which normal the grasp controller uses: "chord" (perpendicular to the chord through the
     # recorded positions; the thesis's when they are closer than min_chord_m),
     # "displacement" (the thesis's), "force" (from the sensed endpoint force).
@@ -112,9 +108,8 @@ class GraspSettings:
             raise GraspSettingsError("max_extra_pushes must be >= 0")
         if self.push_force_max_n < self.push_force_n:
             raise GraspSettingsError("push_force_max_n must be >= push_force_n")
-        if self.push_count < (1 if self.record_landing else 2):
-            raise GraspSettingsError("push_count must be >= 2 (positions after the last two), "
-                                     ">= 1 with record_landing")
+        if self.push_count < 2:
+            raise GraspSettingsError("push_count must be >= 2 (positions after the last two)")
         if self.max_probes < 1:
             raise GraspSettingsError("max_probes must be >= 1")
         if self.residual_threshold >= 1.0:
@@ -150,10 +145,8 @@ DESCRIPTIONS = {
     "push_ramp_s": ("tangential push ramp up, and down, time [s]", 0.05, 5.0),
     "push_hold_s": ("tangential push hold time at full force [s]", 0.0, 5.0),
     "push_settle_s": ("rest after each push before recording [s]", 0.0, 5.0),
-    "push_count": ("tangential pushes per probe (positions recorded after the last two; "
-                   "with record_landing the landing and the last)", 1, 10),
-    "record_landing": ("the landing position and the last push's are the recorded pair, "
-                       "all pushes one way (false: alternating, after the last two)", None, None),
+    "push_count": ("tangential pushes per probe (positions recorded after the last two)",
+                   2, 10),
     "normal_source": ("normal the grasp controller uses: chord, displacement (thesis) or force",
                       None, None),
     "min_chord_m": ("the chord normal needs the recorded positions this far apart [m]",
