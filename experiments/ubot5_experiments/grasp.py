@@ -222,6 +222,10 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "median_chord_normal_error_deg": _median(all_errors["chord"]),
         "median_force_normal_error_deg": _median(all_errors["force"]),
         "peak_probe_force_n": float(max(s["peak_probe_force_n"] for s in scores)),
+        # Summed over the trials: when the bucket moved (approach, pushes, retreats).
+        "bucket_path_by_phase_m": {phase: float(sum(s["bucket_path_by_phase_m"][phase]
+                                                    for s in scores))
+                                   for phase in scores[0]["bucket_path_by_phase_m"]},
         "median_lift_m": _median([s["lift_m"] for s in scores]),
         "median_slip_m": _median([s["slip_m"] for s in scores]),
         "reported_successes": sum(s["reported_success"] for s in scores),
@@ -268,6 +272,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         f"{'met' if met['median_normal_error_deg'] else 'not met'}); thesis normal "
         f"{metrics['median_thesis_normal_error_deg']:.1f} deg, force normal "
         f"{metrics['median_force_normal_error_deg']:.1f} deg",
+        "bucket path while probing by phase (all trials): " + ", ".join(
+            f"{phase} {100 * v:.1f} cm" for phase, v in metrics["bucket_path_by_phase_m"].items()),
         f"peak contact force while probing {metrics['peak_probe_force_n']:.1f} N; failure "
         f"reasons {metrics['failure_reasons']}",
     ]

@@ -47,6 +47,18 @@ def normal_errors(log) -> dict[str, list[float]]:
     return out
 
 
+def bucket_path_by_phase_m(samples) -> dict[str, float]:
+    """When the bucket moved while probing: its horizontal path length [m] per probing phase
+    (50 Hz samples; a step is counted in the phase of the sample that ends it)."""
+    phases = samples["phase"]
+    steps = np.linalg.norm(np.diff(np.asarray(samples["bucket"])[:, :2], axis=0), axis=1)
+    out = {phase: 0.0 for phase in PROBING}
+    for phase, step in zip(phases[1:], steps):
+        if phase in out:
+            out[phase] += float(step)
+    return out
+
+
 def score_trial(log) -> dict:
     """The trial's numbers (truth-scored) for the tables and the metrics."""
     s = log.samples
@@ -90,5 +102,6 @@ def score_trial(log) -> dict:
         "reason": "" if outcome is None else outcome.reason,
         "message": "timeout" if outcome is None else outcome.message,
         "normal_errors": errors,
+        "bucket_path_by_phase_m": bucket_path_by_phase_m(s),
         "wall_s": log.wall_s,
     }
