@@ -72,14 +72,14 @@ class CompliantArmRig:
         for c in self.controllers.values():
             c.set_mode(mode)
 
-    def step(self, probe=None):
-        """One 500 Hz control cycle after 4 physics steps; the commands of each arm.
-        `probe()` (evaluation) is called after every physics step."""
+    def step(self, probe=None, physics_steps: int = CHUNK_STEPS):
+        """One control cycle after `physics_steps` physics steps (4: 500 Hz); the commands of
+        each arm. `probe()` (evaluation) is called after every physics step."""
         sim = self.sim
         if probe is None:
-            sim.step(CHUNK_STEPS)
+            sim.step(physics_steps)
         else:
-            for _ in range(CHUNK_STEPS):
+            for _ in range(physics_steps):
                 sim.step(1)
                 probe()
         q, qd = sim.joint_state()
@@ -303,13 +303,26 @@ def low_mass_bumper_posture(resolution_deg: float = 2.0) -> dict[str, float]:
 
 
 END_EFFECTOR_LINKS = ("left_end_effector", "right_end_effector")
+
+
+@dataclass(frozen=True)
+class OracleReflex:
+    """An evaluation-only bound, not a controller: `delay_s` [s] after the first true
+    contact (simulator truth, so no detector could be faster), both compliant arms add a
+    backward push of `force_n` [N] along the base's -x (a force profile with a 0.1 ms ramp),
+    and the controllers run at every physics step (2 kHz) for the whole trial. The push is held
+    to the end of the trial, so only the impact is scored, not a release."""
+
+    force_n: float
+    delay_s: float
+    hold_s: float = 2.0  # past the trial's end: no release (a second impact) is scored
 IMPACT_IMPULSE_WINDOW_S = 0.1  # the impulse of the impact phase: first contact to the stop order
 
 
 def impact_trial(seed: int, config: ComplianceConfig, mode: str, speed_m_s: float = 0.3,
                  wall_x_m: float = 0.70, reaction_s: float = 0.1, after_s: float = 1.0,
                  posture: dict | None = None, physics_rate_hz: float = 2000.0,
-                 record_arms: bool = False) -> dict:
+                 record_arms: bool = False, reflex: OracleReflex | None = None) -> dict:
     """Drive at `speed_m_s` into a wall with both arms in the bumper posture, held stiff
     (`mode` "hold") or compliant. The base is told to stop `reaction_s` after the first
     contact (the same rule for both: a bump detector's latency).
@@ -322,7 +335,11 @@ def impact_trial(seed: int, config: ComplianceConfig, mode: str, speed_m_s: floa
     and before the stop order (the impact's, not the wheels' braking); contacts
     of other links with the wall (body collisions) separately. `posture`: both arms' joint
     positions [rad] (default: the bumper posture). `physics_rate_hz`: the controllers run
-    every 4 physics steps (500 Hz at the default 2 kHz; 1 kHz gives the maze's 250 Hz)."""
+    every 4 physics steps (500 Hz at the default 2 kHz; 1 kHz gives the maze's 250 Hz), or at
+    every step with an `OracleReflex` (compliant mode only)."""
+    if reflex is not None and mode != "compliant":
+        raise ValueError("an oracle reflex needs compliant mode")
+    physics_steps = 1 if reflex is not None else CHUNK_STEPS
     cfg = SimConfig(seed=seed, mode="drive", initial_positions_rad=posture or bumper_posture(),
                     physics_rate_hz=physics_rate_hz)
     rig = CompliantArmRig(seed, config, arms=("left", "right"), sim_config=cfg)
@@ -359,12 +376,19 @@ def impact_trial(seed: int, config: ComplianceConfig, mode: str, speed_m_s: floa
         limit_s = 10.0 + wall_x_m / speed_m_s
         start = sim.time_s
         ratio = requested_ratio = 0.0
+        reflex_started = False
         while sim.time_s - start < limit_s:
             if contact_s is not None and sim.time_s - contact_s > after_s:
                 break
             stop = contact_s is not None and sim.time_s - contact_s >= reaction_s
             sim.command_base_velocity(0.0 if stop else speed_m_s, 0.0)
-            commands = rig.step(probe)
+            if (reflex is not None and not reflex_started and contact_s is not None
+                    and sim.time_s - contact_s >= reflex.delay_s - 1e-9):
+                for ctl in rig.controllers.values():
+                    ctl.start_force_profile((-1.0, 0.0, 0.0), reflex.force_n, 1e-4,
+                                            reflex.hold_s, sim.time_s)
+                reflex_started = True
+            commands = rig.step(probe, physics_steps)
             for arm, cmd in commands.items():
                 if cmd.requested_currents_a is not None:
                     rated = rig.rated_current_a(arm)
@@ -388,6 +412,8 @@ def impact_trial(seed: int, config: ComplianceConfig, mode: str, speed_m_s: floa
     after = t >= 0
     impact = after & (t < IMPACT_IMPULSE_WINDOW_S)
     result = {"mode": mode, "speed_m_s": speed_m_s, "speed_at_contact_m_s": speed_at_contact,
+              "reflex": None if reflex is None else {"force_n": reflex.force_n,
+                                                     "delay_s": reflex.delay_s},
               "peak_force_n": float(f.max()),
               "peak_force_time_ms": float(1000 * t[int(np.argmax(f))]),
               "peak_force_per_end_effector_n": np.array(per_link).max(axis=0).tolist(),
