@@ -184,3 +184,15 @@ def _push_with_force_profile(probe, rest):
     pushed = start[1] - peak[1]
     print(f"force profile: pushed {1000 * pushed:.1f} mm along -y")
     assert pushed > 0.5 * 6.0 / RADIAL_STIFFNESS_N_PER_M
+
+
+def test_controller_follows_the_chassis_imu(controller, probe):
+    """With `gravity_from_tilt` (the default) the controller takes the IMU, so the arms'
+    gravity torques follow a tilting base (the effect itself: test_compliance_core)."""
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        subscribers = probe.node.get_subscriptions_info_by_topic("/imu")
+        if any(s.node_name == "compliance_controller_node" for s in subscribers):
+            return
+        time.sleep(0.2)
+    pytest.fail("compliance_controller_node does not subscribe to /imu")

@@ -36,3 +36,10 @@ compliance_controller_node:
     contact_min_interval_s: 0.5
     end_effector_radius_m: 0.04
     position_refresh_s: 0.5        # watchdog hold: resend this often
+    # Gravity on a tilting base (the IMU; the same filter as the force estimator's).
+    gravity_from_tilt: true        # the arms' gravity torques follow the IMU tilt
+    gravity_update_rad: 0.002      # re-evaluate the model's gravity beyond this tilt change [rad]
+    tilt_correction_gain_1_s: 2.0  # tilt filter: accelerometer correction [1/s]
+    tilt_bias_gain_1_s2: 0.5       # tilt filter: gyro-bias learning [1/s^2]
+    wheel_radius_m: 0.10           # the axle's acceleration from the wheel encoders [m]
+    wheel_joints: [left_wheel_joint, right_wheel_joint]  # [] = no acceleration correction

@@ -108,24 +108,52 @@ def test_model_gravity_torques_match_pinocchio(table):
     ctl.update(0.0, q, np.zeros(4))
     ctl.set_mode("compliant")
     cmd = ctl.update(DT, q, np.zeros(4))
-    model = pin.buildModelFromUrdf(str(_urdf()))
-    data = model.createData()
-    qp = pin.neutral(model)
-    v_idx = []
-    for name, value in zip(ctl.joint_names, q):
-        joint = model.joints[model.getJointId(name)]
-        qp[joint.idx_q] = value
-        v_idx.append(joint.idx_v)
-    expected = pin.computeGeneralizedGravity(model, data, qp)[v_idx]
     # At the equilibrium and at rest the spring adds nothing: tau = tau_gravity.
-    np.testing.assert_allclose(cmd.torques_nm, expected, atol=1e-9)
+    np.testing.assert_allclose(cmd.torques_nm, _pinocchio_gravity_nm(ctl.joint_names, q),
+                               atol=1e-9)
     assert np.allclose(cmd.spring_force_n, 0.0)
+
+
+def test_gravity_torques_follow_a_pitched_base(table):
+    """On a base pitched forward by 10 deg (gravity from the IMU tilt, in base axes) the
+    gravity torques are Pinocchio's with that gravity vector, not the level ones."""
+    pitch = math.radians(10.0)
+    gravity_base = np.array([9.81 * math.sin(pitch), 0.0, -9.81 * math.cos(pitch)])
+    ctl = _controller(table, friction_compensation_fraction=0.0,
+                      coulomb_compensation_fraction=0.0)
+    q = np.array([0.4, 0.2, -0.3, 0.5])
+    ctl.update(0.0, q, np.zeros(4))
+    ctl.set_mode("compliant")
+    level = ctl.update(DT, q, np.zeros(4)).torques_nm
+    ctl.set_gravity_base(gravity_base)
+    pitched = ctl.update(2 * DT, q, np.zeros(4)).torques_nm
+    np.testing.assert_allclose(pitched, _pinocchio_gravity_nm(ctl.joint_names, q, gravity_base),
+                               atol=1e-9)
+    assert np.abs(pitched - level).max() > 0.05  # [N m]: the tilt matters at 10 deg
+    with pytest.raises(ComplianceError):
+        ctl.set_gravity_base([0.0, float("nan"), -9.81])
 
 
 def _urdf():
     from ubot5_description.paths import urdf_path
 
     return urdf_path()
+
+
+def _pinocchio_gravity_nm(joint_names, q, gravity_m_s2=None):
+    """Pinocchio's own gravity torques [N m] of the named joints at q (other joints neutral),
+    for gravity [m/s^2] in base axes (default its -9.81 z)."""
+    model = pin.buildModelFromUrdf(str(_urdf()))
+    if gravity_m_s2 is not None:
+        model.gravity.linear = np.asarray(gravity_m_s2, dtype=float)
+    data = model.createData()
+    qp = pin.neutral(model)
+    v_idx = []
+    for name, value in zip(joint_names, q):
+        joint = model.joints[model.getJointId(name)]
+        qp[joint.idx_q] = value
+        v_idx.append(joint.idx_v)
+    return pin.computeGeneralizedGravity(model, data, qp)[v_idx]
 
 
 def test_spring_torques_are_jacobian_transpose_of_the_spring_force(table):

@@ -5,6 +5,8 @@ cycle per joint_states sample (the simulator / robot publishes them at 500 Hz); 
 watchdog holds an arm when the samples stop.
 
 Subscribes  joint_states, motor_currents (sensor_msgs/JointState, sensor QoS),
+            imu (sensor_msgs/Imu, sensor QoS: with `gravity_from_tilt` the arms' gravity
+            torques follow the base's tilt, as the force estimator's do),
             {arm}/equilibrium_target, {arm}/endpoint_target (geometry_msgs/PointStamped,
             base frame)
 Publishes   {arm}/compliance_state (ubot5_interfaces/ComplianceState, every cycle),
@@ -34,8 +36,10 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallb
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import Imu, JointState
+from ubot5_force.imu_gravity_input import ImuGravityInput, declare_imu_gravity_parameters
+from ubot5_force.tilt_estimator import TiltEstimatorError
 from ubot5_interfaces.action import ApplyForceProfile
 from ubot5_interfaces.msg import ComplianceState, ContactEvent
 from ubot5_interfaces.srv import SetControlMode
@@ -129,6 +133,10 @@ class ComplianceControllerNode(Node):
                                  LATEST_SENSOR_QOS, callback_group=sensors)
         self.create_subscription(JointState, "motor_currents", self._on_motor_currents,
                                  LATEST_SENSOR_QOS, callback_group=sensors)
+        self._imu = ImuGravityInput(p)
+        if self._imu.gravity_from_tilt:
+            self.create_subscription(Imu, "imu", self._on_imu, qos_profile_sensor_data,
+                                     callback_group=sensors)
         for arm in self._arms.values():
             arm.state_pub = self.create_publisher(ComplianceState, f"{arm.ns}/compliance_state",
                                                   10)
@@ -251,6 +259,7 @@ class ComplianceControllerNode(Node):
                                       f"'{p['age_reference']}'")
         if len(p["hold_stiffness_a_per_rad"]) != 4:
             raise ParameterRangeError("hold_stiffness_a_per_rad needs 4 values")
+        p.update(declare_imu_gravity_parameters(d))
         return p
 
     def _config(self, p: dict) -> ComplianceConfig:
@@ -330,6 +339,20 @@ class ComplianceControllerNode(Node):
         with self._input_lock:
             self._latest_js = msg
         self._try_pair()
+
+    def _on_imu(self, msg: Imu) -> None:
+        with self._input_lock:
+            joints = self._latest_js
+        try:
+            update = self._imu.update(msg, joints)
+        except TiltEstimatorError as exc:
+            self._warn(f"imu sample rejected (gravity kept as it was): {exc}")
+            return
+        if update is None or update.gravity_base_m_s2 is None:
+            return
+        with self._lock:
+            for arm in self._arms.values():
+                arm.controller.set_gravity_base(update.gravity_base_m_s2)
 
     def _try_pair(self) -> None:
         """Run a control cycle on each new joint_states sample with motor currents at most

@@ -62,8 +62,9 @@ from ubot5_force.force_estimator import (
     ForceEstimatorError,
     load_joint_gains,
 )
-from ubot5_force.gravity_frame import StaleTiltError, TiltGate, gravity_in_base_m_s2
-from ubot5_force.tilt_estimator import TiltEstimator, TiltEstimatorError
+from ubot5_force.gravity_frame import StaleTiltError, TiltGate
+from ubot5_force.imu_gravity_input import ImuGravityInput, declare_imu_gravity_parameters
+from ubot5_force.tilt_estimator import TiltEstimatorError
 
 TARE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -149,12 +150,8 @@ class ForceEstimatorNode(Node):
                 self.create_publisher(WrenchStamped, f"{arm}_arm/wrench_filtered",
                                       qos_profile_sensor_data)))
         self._event_pub = self.create_publisher(ContactEvent, "contact_events", EVENT_QOS)
-        self.tilt = TiltEstimator(p["tilt_correction_gain_1_s"], p["tilt_bias_gain_1_s2"],
-                                  wheel_radius_m=p["wheel_radius_m"])
+        self.imu = ImuGravityInput(p)
         self.tilt_gate = TiltGate(p["max_tilt_age_s"])
-        self._imu_stamp_s: float | None = None
-        self._gravity_tilt = (0.0, 0.0)
-        self._wheel_names = tuple(p["wheel_joints"])
         self._wrench_g = []
         self._gravity_pubs = []
         for arm in ARMS:
@@ -252,30 +249,11 @@ class ForceEstimatorNode(Node):
                                       "no gravity-aligned wrench when the newest IMU tilt is "
                                       "further than this from the wrench's stamp [s]",
                                       0.001, 10.0),
-            "tilt_correction_gain_1_s": declare(
-                "tilt_correction_gain_1_s", 2.0,
-                "tilt filter: accelerometer correction gain [1/s]", 0.01, 100.0),
-            "tilt_bias_gain_1_s2": declare("tilt_bias_gain_1_s2", 0.5,
-                                           "tilt filter: gyro-bias learning gain [1/s^2]",
-                                           0.0, 100.0),
-            "wheel_radius_m": declare("wheel_radius_m", 0.10,
-                                      "wheel radius for the axle's acceleration [m]",
-                                      0.01, 1.0),
-            "wheel_joints": declare(
-                "wheel_joints", ["left_wheel_joint", "right_wheel_joint"],
-                "wheel joints in joint_states (their mean rate gives the axle's acceleration, "
-                "removed from the accelerometer; empty: assume none)"),
-            "gravity_from_tilt": declare(
-                "gravity_from_tilt", True,
-                "the model's gravity follows the IMU tilt (false: always -z of base_link)"),
-            "gravity_update_rad": declare(
-                "gravity_update_rad", 0.002,
-                "re-evaluate the model's gravity when the tilt moved by more than this [rad]",
-                0.0, 0.5),
             "executor": declare("executor", "events",
                                 "events (rclpy's EventsExecutor: low latency) or single "
                                 "(SingleThreadedExecutor)", read_only=True),
         }
+        p.update(declare_imu_gravity_parameters(declare))
         if p["executor"] not in EXECUTORS:
             raise ParameterValueError(f"executor must be one of {EXECUTORS}")
         if p["method"] not in METHODS:
@@ -286,8 +264,6 @@ class ForceEstimatorNode(Node):
             raise ParameterValueError("contact_off_threshold_n must not exceed the on threshold")
         if not p["base_frame_id"] or not p["gravity_frame_id"]:
             raise ParameterValueError("base_frame_id and gravity_frame_id must not be empty")
-        if len(p["wheel_joints"]) not in (0, 2):
-            raise ParameterValueError("wheel_joints: two names (left, right) or none")
         return p
 
     def _load_gains(self, path_text: str):
@@ -436,43 +412,19 @@ class ForceEstimatorNode(Node):
             self._gravity_pubs[k].publish(msg)
 
     def _on_imu(self, msg: Imu) -> None:
-        stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        dt = None if self._imu_stamp_s is None else stamp_s - self._imu_stamp_s
-        if dt is not None and dt <= 0.0:
-            if dt < 0.0:  # time went back (simulator reset): start over
-                self.tilt.reset()
-                dt = None
-            else:
-                return
-        w, a = msg.angular_velocity, msg.linear_acceleration
         try:
-            estimate = self.tilt.update((w.x, w.y, w.z), (a.x, a.y, a.z), dt,
-                                        mean_wheel_rate_rad_s=self._mean_wheel_rate())
+            update = self.imu.update(msg, self._latest_joint_state)
         except TiltEstimatorError as exc:
+            stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             self.tilt_gate.set_tilt(stamp_s, float("nan"), float("nan"))
             self._warn("imu", f"imu sample rejected: {exc}")
             return
-        self._imu_stamp_s = stamp_s
-        roll, pitch = estimate.roll_rad, estimate.pitch_rad
-        self.tilt_gate.set_tilt(stamp_s, roll, pitch)
-        if self._p["gravity_from_tilt"] and max(
-                abs(roll - self._gravity_tilt[0]),
-                abs(pitch - self._gravity_tilt[1])) > self._p["gravity_update_rad"]:
-            gravity = gravity_in_base_m_s2(roll, pitch)
-            self.estimator.set_gravity_base(gravity)
-            self.static_estimator.set_gravity_base(gravity)
-            self._gravity_tilt = (roll, pitch)
-
-    def _mean_wheel_rate(self) -> float | None:
-        joints = self._latest_joint_state
-        if not self._wheel_names or joints is None:
-            return None
-        try:
-            rates = [joints.velocity[joints.name.index(n)] for n in self._wheel_names]
-        except (ValueError, IndexError):
-            return None
-        mean = 0.5 * (rates[0] + rates[1])
-        return mean if np.isfinite(mean) else None
+        if update is None:
+            return
+        self.tilt_gate.set_tilt(update.stamp_s, update.roll_rad, update.pitch_rad)
+        if self.imu.gravity_from_tilt and update.gravity_base_m_s2 is not None:
+            self.estimator.set_gravity_base(update.gravity_base_m_s2)
+            self.static_estimator.set_gravity_base(update.gravity_base_m_s2)
 
     def _publish_event(self, event, stamp) -> None:
         msg = ContactEvent()
