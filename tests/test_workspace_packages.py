@@ -51,3 +51,53 @@ def test_console_scripts_resolve_to_callables(package):
         module_name, function = target.split(":")
         module = importlib.import_module(module_name)
         assert callable(getattr(module, function)), f"{package.name}: {name} -> {target}"
+
+
+def _workspace_imports(files) -> set[str]:
+    """The workspace packages (ubot5_*) that Python files import."""
+    names = set()
+    for path in files:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names |= {alias.name.split(".")[0] for alias in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                names.add(node.module.split(".")[0])
+    return {n for n in names if n in {p.name for p in PACKAGES}}
+
+
+def _declared(package: Path, *tags: str) -> set[str]:
+    root = ET.parse(package / "package.xml").getroot()
+    return {e.text.strip() for tag in tags for e in root.iter(tag)}
+
+
+@pytest.mark.parametrize("package", PYTHON_PACKAGES, ids=lambda p: p.name)
+def test_workspace_imports_are_declared_dependencies(package):
+    """A package's code imports only the workspace packages its package.xml names (so a stock
+    install with rosdep / colcon gets them), and its tests those or its test_depends."""
+    code = [p for p in (package / package.name).rglob("*.py")]
+    tests = list((package / "test").rglob("*.py")) if (package / "test").is_dir() else []
+    run = _declared(package, "exec_depend", "depend")
+    missing = _workspace_imports(code) - run - {package.name}
+    assert not missing, f"{package.name} imports {sorted(missing)} without an exec_depend"
+    missing = _workspace_imports(tests) - run - _declared(package, "test_depend") - {package.name}
+    assert not missing, f"{package.name}'s tests import {sorted(missing)} without a test_depend"
+
+
+def test_workspace_dependencies_have_no_cycle():
+    """colcon orders packages by their dependencies: a cycle cannot be built."""
+    graph = {p.name: _declared(p, "exec_depend", "depend", "build_depend") & {
+        q.name for q in PACKAGES} for p in PACKAGES}
+    visiting, done = set(), set()
+
+    def visit(name, path):
+        if name in done:
+            return
+        assert name not in visiting, "dependency cycle: " + " -> ".join(path + [name])
+        visiting.add(name)
+        for dependency in sorted(graph[name]):
+            visit(dependency, path + [name])
+        visiting.discard(name)
+        done.add(name)
+
+    for name in sorted(graph):
+        visit(name, [])

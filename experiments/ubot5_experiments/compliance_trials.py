@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import yaml
+from ubot5_description.joint_torque_gains import load_gains
 from ubot5_driver.arm_compliance import ArmComplianceController, ComplianceConfig
-from ubot5_driver.gain_calibration import load_gains
 from ubot5_sim.pybullet_world import WallSegment
 from ubot5_sim.simulator import SimConfig, Ubot5Simulator
 

@@ -112,7 +112,7 @@ def compliance_config():
 def _gains(path: str | None):
     if path is None:
         return None, None
-    from ubot5_driver.gain_calibration import load_gains
+    from ubot5_description.joint_torque_gains import load_gains
     from ubot5_force.force_estimator import load_joint_gains
 
     return load_gains(path), load_joint_gains(path)
@@ -136,7 +136,7 @@ def _gains_path(options: ExperimentOptions, progress: Progress) -> str | None:
     """The robot's calibrated joint torque gains: the installed file for seed 0 (it was
     produced for that robot), else a calibration run through the robot's own interfaces
     (cached in the plots directory)."""
-    from ubot5_driver.gain_calibration import default_gains_path
+    from ubot5_description.joint_torque_gains import default_gains_path
 
     if options.seed == 0:
         path = default_gains_path()

@@ -162,8 +162,8 @@ class TruthRecorder:
 
 
 def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -> TrialResult:
+    from ubot5_description.joint_torque_gains import default_gains_path, load_gains
     from ubot5_driver.arm_compliance import ArmComplianceController, ComplianceConfig
-    from ubot5_driver.gain_calibration import default_gains_path, load_gains
     from ubot5_force.contact_detector import ContactDetector
     from ubot5_planner.navigator import Navigator, NavigatorConfig, PlannerGuide
     from ubot5_planner.occupancy_grid import GridGeometry

@@ -10,6 +10,7 @@
   <exec_depend>ubot5_description</exec_depend>
   <exec_depend>ubot5_interfaces</exec_depend>
   <exec_depend>ubot5_node_support</exec_depend>
+  <exec_depend>ubot5_force</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

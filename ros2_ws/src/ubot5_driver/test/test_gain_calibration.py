@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from ubot5_description.joint_torque_gains import GainsFileError, load_gains
 from ubot5_driver.gain_calibration import (
     GainCalibrationError,
     fit_breakaway,
     fit_gain,
-    load_gains,
     save_gains,
 )
 
@@ -66,9 +66,9 @@ def test_gains_file_round_trip(tmp_path):
     assert gains["right_arm_tilt_joint"]["method"] == "figure_2_1_slope"
     assert gains["right_arm_pan_joint"]["gain"] == 1.2
     (tmp_path / "bad.yaml").write_text("joint_torque_gains: {joints: {a: {gain: -1}}}")
-    with pytest.raises(GainCalibrationError):
+    with pytest.raises(GainsFileError):
         load_gains(tmp_path / "bad.yaml")
-    with pytest.raises(GainCalibrationError):
+    with pytest.raises(GainsFileError):
         load_gains(tmp_path / "missing.yaml")
 
 

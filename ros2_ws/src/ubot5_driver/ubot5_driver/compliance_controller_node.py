@@ -38,6 +38,7 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
+from ubot5_description.joint_torque_gains import GainsFileError, default_gains_path, load_gains
 from ubot5_force.imu_gravity_input import ImuGravityInput, declare_imu_gravity_parameters
 from ubot5_force.tilt_estimator import TiltEstimatorError
 from ubot5_interfaces.action import ApplyForceProfile
@@ -55,7 +56,6 @@ from ubot5_driver.arm_compliance import (
     ComplianceError,
 )
 from ubot5_driver.endpoint_controller import EndpointTargetError
-from ubot5_driver.gain_calibration import GainCalibrationError, default_gains_path, load_gains
 from ubot5_driver.virtual_spring import SpringGains
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -295,7 +295,7 @@ class ComplianceControllerNode(Node):
             return None
         try:
             gains = load_gains(path)
-        except GainCalibrationError as exc:
+        except GainsFileError as exc:
             if path_text:
                 raise ParameterRangeError(str(exc)) from exc
             self.get_logger().warning(f"{exc}: nominal gains 1.0")

@@ -9,14 +9,8 @@ Beyond the thesis: samples at the two breakaway currents of the stiction routine
 known loads identify the current-sense scale, the true efficiency and the static friction
 separately (`fit_breakaway`), because driving and back-driven breakaways see eta and 1/eta.
 
-The gains file (`config/joint_torque_gains.yaml`):
-
-    joint_torque_gains:
-      produced_by: how (tool, robot, date, data)
-      nominal_efficiency: 0.7 (informative)
-      joints:
-        right_arm_tilt_joint: {gain: 1.08, method: figure_2_1_slope, slope: 0.93,
-                               r_squared: 0.998, residual_rms_nm: 0.01, samples: 15, ...}
+`save_gains` writes the gains file (`config/joint_torque_gains.yaml`), whose format and
+reader live in `ubot5_description.joint_torque_gains`.
 """
 
 from __future__ import annotations
@@ -27,13 +21,11 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-
-GAINS_FILE = "joint_torque_gains.yaml"
-ROOT_KEY = "joint_torque_gains"
+from ubot5_description.joint_torque_gains import ROOT_KEY
 
 
 class GainCalibrationError(ValueError):
-    """Too few or invalid samples, or an unreadable gains file."""
+    """Too few or invalid samples, or fits that cannot be written."""
 
 
 @dataclass(frozen=True)
@@ -195,36 +187,3 @@ def save_gains(path: Path | str, fits: dict, produced_by: str,
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
     return path
-
-
-def load_gains(path: Path | str) -> dict[str, dict]:
-    """Per-joint entries {joint: {"gain": g, ...}} of a gains file (MotorModel's `gains`)."""
-    path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise GainCalibrationError(f"cannot read gains file {path}: {exc}") from exc
-    try:
-        joints = doc[ROOT_KEY].get("joints") or {}
-    except (KeyError, TypeError, AttributeError) as exc:
-        raise GainCalibrationError(f"{path}: no '{ROOT_KEY}' mapping") from exc
-    result = {}
-    for name, entry in joints.items():
-        if not isinstance(entry, dict) or "gain" not in entry:
-            raise GainCalibrationError(f"{path}: joint '{name}' has no gain")
-        gain = float(entry["gain"])
-        if not (np.isfinite(gain) and gain > 0):
-            raise GainCalibrationError(f"{path}: joint '{name}' gain {gain} must be > 0")
-        result[str(name)] = dict(entry)
-    return result
-
-
-def default_gains_path() -> Path | None:
-    """The installed `config/joint_torque_gains.yaml` of ubot5_driver, or None."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        path = Path(get_package_share_directory("ubot5_driver")) / "config" / GAINS_FILE
-    except (ImportError, LookupError, OSError, ValueError):
-        return None
-    return path if path.is_file() else None

@@ -36,13 +36,13 @@ from rclpy.qos import (
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from ubot5_description.actuators import ActuatorTableError, load_actuator_table
+from ubot5_description.joint_torque_gains import GainsFileError, default_gains_path, load_gains
 from ubot5_interfaces.action import ReduceStiction
 from ubot5_interfaces.msg import TareState
 from ubot5_node_support.log_throttle import KeyedThrottle
 from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import declare_described
 
-from ubot5_driver.gain_calibration import GainCalibrationError, default_gains_path, load_gains
 from ubot5_driver.motor_model import MotorModel, MotorModelError
 from ubot5_driver.stiction_routine import StictionRoutine, StictionRoutineError
 from ubot5_driver.tare import Tare, TareError, TareRecorder
@@ -225,7 +225,7 @@ class MotorInterfaceNode(Node):
             return None
         try:
             gains = load_gains(path)
-        except GainCalibrationError as exc:
+        except GainsFileError as exc:
             if path_text:
                 raise
             self.get_logger().warning(f"{exc}: nominal gains 1.0")
@@ -622,7 +622,7 @@ def _floats(values) -> list[float]:
 def main(args=None) -> None:
     run_node("motor_interface_node", MotorInterfaceNode,
              make_executor=lambda node: MultiThreadedExecutor(num_threads=4),
-             startup_errors=(ValueError, ActuatorTableError, GainCalibrationError,
+             startup_errors=(ValueError, ActuatorTableError, GainsFileError,
                              MotorModelError), args=args)
 
 

@@ -203,11 +203,11 @@ def load_joint_gains(path: Path | str) -> dict[str, float]:
 
     Raises ForceEstimatorError on a missing or malformed file.
     """
-    from ubot5_driver.gain_calibration import GainCalibrationError, load_gains
+    from ubot5_description.joint_torque_gains import GainsFileError, load_gains
 
     try:
         return {joint: float(entry["gain"]) for joint, entry in load_gains(path).items()}
-    except GainCalibrationError as exc:
+    except GainsFileError as exc:
         raise ForceEstimatorError(str(exc)) from exc
 
 

@@ -46,7 +46,7 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
-from ubot5_driver.gain_calibration import default_gains_path
+from ubot5_description.joint_torque_gains import default_gains_path
 from ubot5_interfaces.msg import ContactEvent, TareState
 from ubot5_node_support.executors import freeze_startup_objects, sensor_stream_executor
 from ubot5_node_support.log_throttle import KeyedThrottle
