@@ -131,3 +131,29 @@ def test_joint_conventions_positive_tilt_swings_forward(pinocchio_model):
         pin.framesForwardKinematics(model, data, q)
         outward = np.sign(hanging[1])
         assert outward * (data.oMf[frame].translation[1] - hanging[1]) > 0.05
+
+
+def test_configured_gains_policy(tmp_path, monkeypatch):
+    """An explicit gains file must load; the default one falls back to nominal with a warning."""
+    import pytest
+    from ubot5_description import joint_torque_gains as g
+
+    good = tmp_path / "good.yaml"
+    good.write_text("joint_torque_gains:\n  joints:\n    right_arm_tilt_joint: {gain: 1.1}\n")
+    explicit = g.load_configured_gains(str(good))
+    assert explicit.gains == {"right_arm_tilt_joint": {"gain": 1.1}}
+    assert explicit.source == str(good) and explicit.warning is None
+    with pytest.raises(g.GainsFileError):
+        g.load_configured_gains(str(tmp_path / "missing.yaml"))
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("joint_torque_gains: {joints: {right_arm_tilt_joint: {gain: -1}}}\n")
+    with pytest.raises(g.GainsFileError, match="must be > 0"):
+        g.load_configured_gains(str(bad))
+    monkeypatch.setattr(g, "default_gains_path", lambda: None)
+    absent = g.load_configured_gains("")
+    assert absent.gains is None and "nominal" in absent.warning
+    monkeypatch.setattr(g, "default_gains_path", lambda: bad)
+    unreadable = g.load_configured_gains("")
+    assert unreadable.gains is None and "must be > 0" in unreadable.warning
+    monkeypatch.setattr(g, "default_gains_path", lambda: good)
+    assert g.load_configured_gains("").gains == explicit.gains

@@ -15,6 +15,7 @@ description data, so every package reads it without depending on the driver's co
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
@@ -60,3 +61,31 @@ def default_gains_path() -> Path | None:
     except (ImportError, LookupError, OSError, ValueError):
         return None
     return path if path.is_file() else None
+
+
+@dataclass(frozen=True)
+class ConfiguredGains:
+    """What a node's gains-file parameter gave: the per-joint entries (None: the nominal
+    gains, 1.0), where they came from (for the start-up log) and a warning to log, if any."""
+
+    gains: dict[str, dict] | None
+    source: str
+    warning: str | None = None
+
+
+def load_configured_gains(path_text: str) -> ConfiguredGains:
+    """The gains a node's gains-file parameter names. An explicit path must load: a file asked
+    for and missing or invalid raises GainsFileError (the node cannot start). "" takes
+    ubot5_driver's installed file, or the nominal gains with a warning when it is not
+    installed or unreadable."""
+    if path_text:
+        return ConfiguredGains(load_gains(path_text), str(path_text))
+    path = default_gains_path()
+    if path is None:
+        return ConfiguredGains(None, "nominal values (gains 1.0)",
+                               f"no installed {INSTALLING_PACKAGE} {GAINS_FILE}: nominal gains "
+                               "1.0 (eq. 2.1/2.2 with eta 0.70)")
+    try:
+        return ConfiguredGains(load_gains(path), str(path))
+    except GainsFileError as exc:
+        return ConfiguredGains(None, "nominal values (gains 1.0)", f"{exc}: nominal gains 1.0")

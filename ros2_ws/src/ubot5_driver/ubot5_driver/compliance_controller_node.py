@@ -25,7 +25,6 @@ import math
 import re
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -38,7 +37,7 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
-from ubot5_description.joint_torque_gains import GainsFileError, default_gains_path, load_gains
+from ubot5_description.joint_torque_gains import GainsFileError, load_configured_gains
 from ubot5_force.imu_gravity_input import ImuGravityInput, declare_imu_gravity_parameters
 from ubot5_force.tilt_estimator import TiltEstimatorError
 from ubot5_interfaces.action import ApplyForceProfile
@@ -288,21 +287,11 @@ class ComplianceControllerNode(Node):
             raise ParameterRangeError(str(exc)) from exc
 
     def _load_gains(self, path_text: str):
-        path = Path(path_text) if path_text else default_gains_path()
-        if path is None or not path.exists():
-            self._gains_source = "nothing (no calibration file: gains 1.0)"
-            self.get_logger().warning(f"no calibration file {path}: nominal gains 1.0")
-            return None
-        try:
-            gains = load_gains(path)
-        except GainsFileError as exc:
-            if path_text:
-                raise ParameterRangeError(str(exc)) from exc
-            self.get_logger().warning(f"{exc}: nominal gains 1.0")
-            self._gains_source = "nothing (unreadable calibration file: gains 1.0)"
-            return None
-        self._gains_source = str(path)
-        return gains
+        configured = load_configured_gains(path_text)
+        if configured.warning:
+            self.get_logger().warning(configured.warning)
+        self._gains_source = configured.source
+        return configured.gains
 
     def _warn(self, text: str) -> None:
         """Log `text`, throttled per message with its numbers masked (one key per kind)."""
@@ -632,7 +621,8 @@ class ComplianceControllerNode(Node):
 def main(args=None) -> None:
     run_node("compliance_controller_node", ComplianceControllerNode,
              make_executor=lambda node: MultiThreadedExecutor(num_threads=4),
-             startup_errors=(ParameterRangeError, InvalidParameterTypeException), args=args)
+             startup_errors=(ParameterRangeError, InvalidParameterTypeException,
+                             GainsFileError), args=args)
 
 
 if __name__ == "__main__":

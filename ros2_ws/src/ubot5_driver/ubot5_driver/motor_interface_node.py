@@ -18,7 +18,6 @@ import functools
 import math
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -36,7 +35,7 @@ from rclpy.qos import (
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from ubot5_description.actuators import ActuatorTableError, load_actuator_table
-from ubot5_description.joint_torque_gains import GainsFileError, default_gains_path, load_gains
+from ubot5_description.joint_torque_gains import GainsFileError, load_configured_gains
 from ubot5_interfaces.action import ReduceStiction
 from ubot5_interfaces.msg import TareState
 from ubot5_node_support.log_throttle import KeyedThrottle
@@ -218,21 +217,11 @@ class MotorInterfaceNode(Node):
         return p
 
     def _load_gains(self, path_text: str):
-        path = Path(path_text) if path_text else default_gains_path()
-        if path is None or not path.exists():
-            self._gains_source = "nothing (no calibration file: gains 1.0)"
-            self.get_logger().warning(f"no calibration file {path}: nominal gains 1.0")
-            return None
-        try:
-            gains = load_gains(path)
-        except GainsFileError as exc:
-            if path_text:
-                raise
-            self.get_logger().warning(f"{exc}: nominal gains 1.0")
-            self._gains_source = "nothing (unreadable calibration file: gains 1.0)"
-            return None
-        self._gains_source = str(path)
-        return gains
+        configured = load_configured_gains(path_text)
+        if configured.warning:
+            self.get_logger().warning(configured.warning)
+        self._gains_source = configured.source
+        return configured.gains
 
     # Logging ---------------------------------------------------------------------------------
     def _warn(self, text: str) -> None:

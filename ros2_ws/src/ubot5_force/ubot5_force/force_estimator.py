@@ -198,6 +198,11 @@ def nominal_torque_per_amp(table=None) -> np.ndarray:
     return (sub.torque_per_amp_nm / sub.gearhead_efficiency).reshape(2, 4)
 
 
+def gain_multipliers(entries: dict[str, dict]) -> dict[str, float]:
+    """Per-joint multipliers on eq. 2.2 (the `gain` of each entry of a gains file)."""
+    return {joint: float(entry["gain"]) for joint, entry in entries.items()}
+
+
 def load_joint_gains(path: Path | str) -> dict[str, float]:
     """Per-joint multipliers on eq. 2.2 from ubot5_driver's calibration file (its `gain`).
 
@@ -206,7 +211,7 @@ def load_joint_gains(path: Path | str) -> dict[str, float]:
     from ubot5_description.joint_torque_gains import GainsFileError, load_gains
 
     try:
-        return {joint: float(entry["gain"]) for joint, entry in load_gains(path).items()}
+        return gain_multipliers(load_gains(path))
     except GainsFileError as exc:
         raise ForceEstimatorError(str(exc)) from exc
 

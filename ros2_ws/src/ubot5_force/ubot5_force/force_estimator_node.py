@@ -39,14 +39,13 @@ from __future__ import annotations
 
 import functools
 import time
-from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
-from ubot5_description.joint_torque_gains import default_gains_path
+from ubot5_description.joint_torque_gains import GainsFileError, load_configured_gains
 from ubot5_interfaces.msg import ContactEvent, TareState
 from ubot5_node_support.executors import freeze_startup_objects, sensor_stream_executor
 from ubot5_node_support.log_throttle import KeyedThrottle
@@ -60,7 +59,7 @@ from ubot5_force.force_estimator import (
     EstimatorConfig,
     ForceEstimator,
     ForceEstimatorError,
-    load_joint_gains,
+    gain_multipliers,
 )
 from ubot5_force.gravity_frame import StaleTiltError, TiltGate
 from ubot5_force.imu_gravity_input import ImuGravityInput, declare_imu_gravity_parameters
@@ -267,18 +266,14 @@ class ForceEstimatorNode(Node):
         return p
 
     def _load_gains(self, path_text: str):
-        path = Path(path_text) if path_text else default_gains_path()
-        if path is None or not path.is_file():
-            self.get_logger().warning(
-                f"no calibration gains file ({path}): using nominal gains (eq. 2.2, eta 0.70)")
+        configured = load_configured_gains(path_text)
+        if configured.warning:
+            self.get_logger().warning(configured.warning)
+        if configured.gains is None:
             return None
-        try:
-            gains = load_joint_gains(path)
-        except ForceEstimatorError as exc:
-            self.get_logger().warning(f"{exc}: using nominal gains")
-            return None
-        self.get_logger().info(f"joint torque gains from {path} ({len(gains)} joints)")
-        return gains
+        self.get_logger().info(f"joint torque gains from {configured.source} "
+                               f"({len(configured.gains)} joints)")
+        return gain_multipliers(configured.gains)
 
     # -- warnings --------------------------------------------------------------------------
     def _warn(self, key: str, text: str) -> None:
@@ -512,7 +507,7 @@ def main(args=None) -> None:
     run_node("force_estimator_node", ForceEstimatorNode,
              make_executor=lambda node: sensor_stream_executor(
                  node.get_parameter("executor").value),
-             startup_errors=(ParameterValueError, ParameterRangeError),
+             startup_errors=(ParameterValueError, ParameterRangeError, GainsFileError),
              before_spin=freeze_startup_objects, args=args)
 
 
