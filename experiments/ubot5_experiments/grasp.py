@@ -56,6 +56,7 @@ class _Task:
     gains_path: str | None
     balance: bool = False
     load_model: str = "payload"
+    pedestal_clearance_m: float | None = None
 
 
 def _extra_args(extra):
@@ -63,6 +64,10 @@ def _extra_args(extra):
     parser.add_argument("--balance", action="store_true")
     parser.add_argument("--load-model", choices=("payload", "feedforward", "off"),
                         default="payload")
+    parser.add_argument("--clearance-m", type=float, default=None,
+                        help="balancing: torso front to pedestal [m] with the bucket where "
+                             "the goal says (default grasp_balance_harness."
+                             "PEDESTAL_CLEARANCE_M; the stand's geometry: 0.03)")
     args, unknown = parser.parse_known_args(list(extra))
     if unknown:
         raise SystemExit(f"grasp: unknown options {unknown}")
@@ -123,11 +128,17 @@ def _run_task(task: _Task):
 
     gains, estimator_gains = _gains(task.gains_path)
     if task.balance:
-        from ubot5_experiments.grasp_balance_harness import run_balancing_trial
+        from ubot5_experiments.grasp_balance_harness import (
+            PEDESTAL_CLEARANCE_M,
+            run_balancing_trial,
+        )
 
+        clearance = (PEDESTAL_CLEARANCE_M if task.pedestal_clearance_m is None
+                     else task.pedestal_clearance_m)
         return task.index, run_balancing_trial(task.seed, task.spec, None, compliance_config(),
                                                gains, estimator_gains,
-                                               load_model=task.load_model)
+                                               load_model=task.load_model,
+                                               pedestal_clearance_m=clearance)
     log = run_trial(task.seed, task.spec, None, compliance_config(), gains, estimator_gains)
     return task.index, log
 
@@ -172,7 +183,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     gains_path = _gains_path(options, progress)
     extra = _extra_args(options.extra)
     if extra.balance:
-        return _run_balancing(options, progress, specs, gains_path, extra.load_model)
+        return _run_balancing(options, progress, specs, gains_path, extra.load_model,
+                              extra.clearance_m)
     progress.log(f"{trials} trials on robot seed {options.seed}, {options.jobs} job(s); gains "
                  f"{gains_path or 'nominal'}")
     tasks = [_Task(options.seed, i, spec, gains_path) for i, spec in enumerate(specs)]
@@ -265,17 +277,20 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
 PEDESTAL_CONTACT_N = 1.0  # the robot touching the pedestal harder than this leant on it
 
 
-def _run_balancing(options, progress, drawn, gains_path, load_model):
+def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m=None):
     """The standard bucket at the drawn offsets, grasped while balancing."""
+    from ubot5_experiments.grasp_balance_harness import PEDESTAL_CLEARANCE_M
     from ubot5_experiments.grasp_harness import BucketSpec
     from ubot5_experiments.grasp_scoring import PROBING, score_trial
 
     out = options.plots_dir
     specs = [BucketSpec(offset_xy_m=d.offset_xy_m, **STANDARD_BUCKET) for d in drawn]
     trials = len(specs)
+    clearance_m = PEDESTAL_CLEARANCE_M if clearance_m is None else clearance_m
     progress.log(f"{trials} trials balancing, robot seed {options.seed}, load model "
-                 f"{load_model}, {options.jobs} job(s)")
-    tasks = [_Task(options.seed, i, spec, gains_path, True, load_model)
+                 f"{load_model}, torso {100 * clearance_m:.1f} cm from the pedestal, "
+                 f"{options.jobs} job(s)")
+    tasks = [_Task(options.seed, i, spec, gains_path, True, load_model, clearance_m)
              for i, spec in enumerate(specs)]
     scores = [None] * trials
     context = multiprocessing.get_context("spawn")
@@ -317,6 +332,10 @@ def _run_balancing(options, progress, drawn, gains_path, load_model):
         "leant_on_pedestal": sum(s["leant_on_pedestal"] for s in scores),
         "leant_on_pedestal_while_probing": sum(s.get("pedestal_contact_phase") in PROBING
                                                for s in scores),
+        "pedestal_contacts_by_first_phase": {
+            phase: sum(s.get("pedestal_contact_phase") == phase for s in scores)
+            for phase in sorted({s.get("pedestal_contact_phase") for s in scores} - {None})},
+        "pedestal_clearance_m": clearance_m,
         "successes_ignoring_pedestal_contact": sum(s["held_ignoring_pedestal"] for s in scores),
         "load_model": load_model,
         "median_probing_drift_m": _median([s.get("probing_drift_m") for s in scores]),
@@ -347,7 +366,8 @@ def _run_balancing(options, progress, drawn, gains_path, load_model):
     notes = [f"balancing: success {successes}/{trials} = {100 * metrics['success_rate']:.0f} % "
              f"(target >= 80 %), falls {metrics['falls']}, leant on the pedestal "
              f"{metrics['leant_on_pedestal']} ({metrics['leant_on_pedestal_while_probing']} while "
-             f"probing; held ignoring that {metrics['successes_ignoring_pedestal_contact']}); "
+             f"probing; first phases {metrics['pedestal_contacts_by_first_phase']}; held "
+             f"ignoring that {metrics['successes_ignoring_pedestal_contact']}); "
              "base drift while probing median "
              f"{cm(metrics['median_probing_drift_m'])} cm, max "
              f"{cm(metrics['max_probing_drift_m'])} cm; over the whole grasp median "

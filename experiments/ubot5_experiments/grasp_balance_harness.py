@@ -59,9 +59,11 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from ubot5_sim.pybullet_world import BUCKET_PEDESTAL_MARGIN_M
 
 from ubot5_experiments.grasp_harness import (
     ARMS,
+    BUCKET_GAP_M,
     BUCKET_HEIGHT_M,
     LOG_EVERY,
     MACHINE_EVERY,
@@ -89,15 +91,43 @@ CARRY_PHASES = ("squeeze", "lift", "hold", "holding", "set_down")
 # lift-off throws it forward by a few cm, and its torso is 3 cm from the pedestal.
 BACK_OFF_M = 0.03
 BACK_OFF_SPEED_M_S = 0.03
+# Where the balancing robot stands: its torso's front this far from the pedestal [m] when the
+# bucket is where the goal says (the drawn offsets move the true bucket up to 3 cm either
+# way). The stand's geometry leaves 3 cm (`STAND_PEDESTAL_CLEARANCE_M`), less than a
+# balancing robot's drift while probing; the bucket's centre then lies 4 cm farther out,
+# still within the arms' comfortable reach (see the README's grasp-while-balancing part).
+STAND_PEDESTAL_CLEARANCE_M = BUCKET_GAP_M - BUCKET_PEDESTAL_MARGIN_M
+PEDESTAL_CLEARANCE_M = 0.07
+# While probing, this fraction of the sensed load on the hands (the compliance springs'
+# forces, gravity-aligned; `_TiltedSoftware.load`) is fed forward to the balance controller
+# as a known disturbance (`set_load_feedforward`), low-passed at PROBE_LOAD_TIME_CONSTANT_S:
+# the robot leans against a probe's push as it starts instead of first rolling until its
+# position loop finds the lean, and stops leaning when the hands let go. Not all of it:
+# against a fixed object the lean itself moves the hands and changes the springs' force
+# (loop gain about 0.9 for the whole load, see the README).
+PROBE_FEEDFORWARD = 0.0
+PROBE_LOAD_TIME_CONSTANT_S = 0.3
 
 
-def carry_config():
+def goal_center_xy_m(spec: BucketSpec, pedestal_clearance_m: float) -> np.ndarray:
+    """Where the goal says the bucket is (base frame x, y) [m] when the robot stands with
+    its torso `pedestal_clearance_m` from the bucket's pedestal."""
+    if not (np.isfinite(pedestal_clearance_m) and pedestal_clearance_m > 0.0):
+        raise ValueError(f"pedestal clearance must be > 0 m, got {pedestal_clearance_m!r}")
+    return spec.nominal_center_xy_m() + np.array(
+        [pedestal_clearance_m - STAND_PEDESTAL_CLEARANCE_M, 0.0])
+
+
+def carry_config(position_tolerance_m: float | None = None):
     """The balance controller's tuning from the squeeze on: the driving tuning (LQR position
     tolerances 0.3 m / 0.3 m s), whose soft position loop does not saturate the wheels
-    against the tether and at lift-off the way the position hold does."""
+    against the tether and at lift-off the way the position hold does; optionally with a
+    tighter position tolerance [m]."""
     from ubot5_driver.balance_controller import BalanceConfig
 
-    return BalanceConfig()
+    if position_tolerance_m is None:
+        return BalanceConfig()
+    return BalanceConfig(position_tolerance_m=position_tolerance_m)
 # The fed-forward load is low-passed: the hands' springs deflect when the base pitches, so
 # an unfiltered load closes a fast positive loop (lean -> deflection -> load -> lean).
 LOAD_TIME_CONSTANT_S = 1.0
@@ -295,11 +325,20 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                         gravity_from_tilt: bool = True,
                         position_hold: bool = True, level_frame: bool = True,
                         carry_tuning: bool = True, back_off: bool = True,
+                        pedestal_clearance_m: float = PEDESTAL_CLEARANCE_M,
+                        probe_feedforward: float = PROBE_FEEDFORWARD,
+                        carry_position_tolerance_m: float | None = None,
                         progress=None) -> BalanceTrialLog:
     """One grasp of one bucket by the balancing robot `seed`; the log keeps truth apart.
-    `settings`: the grasp machine's (default `balance_settings()`)."""
+    `settings`: the grasp machine's (default `balance_settings()`); `pedestal_clearance_m`:
+    the torso's front to the pedestal with the bucket where the goal says [m]."""
     from ubot5_driver.payload_estimator import PayloadEstimator
-    from ubot5_grasp.grasp_machine import REASON_LIMITS, GraspGoal, GraspMachine
+    from ubot5_grasp.grasp_machine import (
+        PROBING_PHASES,
+        REASON_LIMITS,
+        GraspGoal,
+        GraspMachine,
+    )
     from ubot5_grasp.ready_posture import load_ready_posture
     from ubot5_sim.pybullet_world import STAND_CLEARANCE_M
 
@@ -321,7 +360,7 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
             return log
         origin = robot.base_position_m().copy()  # the axle, world
         to_world = _rotation_z(robot.base_yaw_rad())
-        nominal = spec.nominal_center_xy_m()
+        nominal = goal_center_xy_m(spec, pedestal_clearance_m)
         true_xy = nominal + np.asarray(spec.offset_xy_m, dtype=float)
         pedestal_top = PEDESTAL_TOP_M - STAND_CLEARANCE_M  # the same height above the axle
         bucket_world = origin + to_world @ np.array([true_xy[0], true_xy[1], 0.0])
@@ -369,6 +408,7 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
         cycle = 0
         load_reference = None
         load_filtered = np.zeros(2)
+        probe_load = np.zeros(2)
         t_end = sim.time_s + timeout_s
         outcome = None
         while sim.time_s < t_end and outcome is None:
@@ -398,6 +438,16 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                 elif load_reference is not None:
                     robot.controller.set_load_feedforward(0.0, 0.0)
                     load_reference = None
+                if probe_feedforward > 0.0:
+                    if machine.phase in PROBING_PHASES:
+                        alpha = MACHINE_EVERY / (500.0 * PROBE_LOAD_TIME_CONSTANT_S)
+                        probe_load += alpha * (probe_feedforward
+                                               * np.array(software.load("spring"))
+                                               - probe_load)
+                        controller.set_load_feedforward(*probe_load)
+                    elif np.any(probe_load != 0.0):
+                        probe_load[:] = 0.0
+                        controller.set_load_feedforward(0.0, 0.0)
                 out = machine.step(sim.time_s, software.sense())
                 if machine.phase != phase:
                     phase = machine.phase
@@ -405,7 +455,7 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                         back_off_until[0] = sim.time_s + BACK_OFF_M / BACK_OFF_SPEED_M_S
                     controller.freeze_integral(phase in TETHERED_PHASES)
                     if carry_tuning and phase in CARRY_PHASES:
-                        controller.retune(carry_config())
+                        controller.retune(carry_config(carry_position_tolerance_m))
                     elif position_hold and phase not in CARRY_PHASES:
                         controller.retune(hold_config())
                     if level_frame and (phase in LEVEL_PHASES) != software.level_active:
