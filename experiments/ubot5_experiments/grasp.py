@@ -13,7 +13,9 @@ success >= 80 %; adds the base's drift (truth, horizontal, from where the grasp 
 while probing and overall, falls, and whether the robot leant on the bucket's pedestal (a
 robot propped up by the pedestal is not balancing: no success). `--load-model
 payload|feedforward|off`: how the sensed load enters the balance controller (default
-payload: a point mass at the hands in its model; see `grasp_balance_harness`). Pass
+payload: a point mass at the hands in its model; see `grasp_balance_harness`).
+`--clearance-m`: where the balancing robot stands, its torso's front to the pedestal with the
+bucket where the goal says (default 0.07 m; the stand's geometry leaves 0.03 m). Pass
 `--json results/grasp_balance.json --plots results/grasp_balance` to keep the stand-mode
 results.
 """

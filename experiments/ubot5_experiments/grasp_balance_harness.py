@@ -3,6 +3,11 @@ on a pedestal, the balance controller core (`BalancingRobot`, IMU and encoders i
 currents out), both arms' compliance controller cores, the force estimator core and the grasp
 state machine, as in `grasp_harness` (the stand-mode trial, whose classes this reuses).
 
+Geometry (`pedestal_clearance_m`, default `PEDESTAL_CLEARANCE_M` = 7 cm): a balancing robot
+chooses where it stands. It stands with its torso's front 7 cm from the bucket's pedestal
+when the bucket is where the goal says (the drawn offsets move it up to 3 cm either way);
+the stand experiment's geometry leaves 3 cm, less than the base's drift while probing.
+
 What the robot's software does in addition to the stand-mode grasp, from its own sensors:
 - the base's tilt from the IMU (ubot5_force `TiltEstimator`, wheel-encoder acceleration
   removed) gives gravity in base axes to the force estimator and the compliance controllers
@@ -25,7 +30,7 @@ What the robot's software does in addition to the stand-mode grasp, from its own
   (`carry_config`) instead of the position hold that probing needs: the hold's stiff
   position loop saturated the wheels at lift-off and went unstable;
 - `back_off`: as the lift begins the base backs off `BACK_OFF_M` (a twist command), away
-  from the pedestal its torso is 3 cm from;
+  from the pedestal;
 - `level_frame` (default on): from the squeeze on, the grasp machine sees and commands the
   hands in the base frame as it was tilted when the squeeze began, kept level with the
   IMU's tilt (its equilibrium targets re-sent every step, rotated): a base leaning back no
@@ -88,7 +93,7 @@ BALANCE_LIFT_TIMEOUT_S = 20.0
 PAYLOAD_TIME_CONSTANT_S = 0.3
 CARRY_PHASES = ("squeeze", "lift", "hold", "holding", "set_down")
 # As the lift begins the base backs off this far from the pedestal (a twist command): the
-# lift-off throws it forward by a few cm, and its torso is 3 cm from the pedestal.
+# lift-off throws it forward by a few cm.
 BACK_OFF_M = 0.03
 BACK_OFF_SPEED_M_S = 0.03
 # Where the balancing robot stands: its torso's front this far from the pedestal [m] when the
