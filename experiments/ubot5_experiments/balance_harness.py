@@ -59,8 +59,9 @@ class BalancingRobot:
     def time_s(self) -> float:
         return self.sim.time_s
 
-    def period(self) -> BalanceOutput:
-        """Sensors -> controller -> wheel currents -> 4 physics steps."""
+    def period(self, each_physics_step=None) -> BalanceOutput:
+        """Sensors -> controller -> wheel currents -> 4 physics steps (calling
+        `each_physics_step()` after each, if given)."""
         q, qd = self.sim.joint_state()
         if self.periods % self._periods_per_posture == 0:
             self.controller.set_posture(dict(zip(self._posture_names, q[self._posture_idx])))
@@ -70,7 +71,12 @@ class BalancingRobot:
         out = self.controller.step(imu.angular_velocity_rad_s, imu.linear_acceleration_m_s2,
                                    WheelState((q[w[0]], q[w[1]]), (qd[w[0]], qd[w[1]])))
         self.sim.command_currents(WHEEL_JOINTS, out.currents_a)
-        self.sim.step(self._steps_per_period)
+        if each_physics_step is None:
+            self.sim.step(self._steps_per_period)
+        else:
+            for _ in range(self._steps_per_period):
+                self.sim.step(1)
+                each_physics_step()
         self.periods += 1
         self.last = out
         return out

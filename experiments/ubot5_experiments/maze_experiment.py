@@ -6,7 +6,9 @@ encoders, currents and odometry).
 Metrics: trials, successes, success_rate, median_path_ratio (true driven path / shortest
 path of the robot's centre in the true map), body_collisions (contacts of the walls with any
 robot link but the end-effectors, counted per contact episode), mean_peak_contact_force_n
-(per trial the largest end-effector contact force, averaged over 10 ms; the mean over trials),
+(per trial the largest true normal force between one end-effector and the walls at any physics
+step, unfiltered, as the compliance issue scores impacts; the mean over trials; its 10 ms
+average beside it as mean_peak_contact_force_10ms_n),
 median_time_s; plus bumps, odometry errors and planner solve times. A PNG like Figure 5.3
 per trial and an animated GIF of the first one in the plots directory.
 Targets over 20 mazes: success >= 95 %, median path ratio <= 2.0, 0 body collisions, mean
@@ -76,7 +78,8 @@ def _trial(args):
                "body_collision_links": result.body_collision_links,
                "body_collision_episodes": result.body_collision_episodes,
                "peak_contact_force_n": result.peak_contact_force_n,
-               "peak_raw_contact_force_n": result.peak_raw_contact_force_n,
+               "peak_contact_force_10ms_n": result.peak_contact_force_10ms_n,
+               "peak_force_context": result.peak_force_context,
                "odometry_error_m": result.odometry_error_m,
                "solve_ms_median": result.solve_ms_median, "message": result.message,
                "falls": result.falls,
@@ -135,6 +138,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "mean_peak_contact_force_n": float(np.mean([r["peak_contact_force_n"]
                                                     for r in results])),
         "max_peak_contact_force_n": float(max(r["peak_contact_force_n"] for r in results)),
+        "mean_peak_contact_force_10ms_n": float(np.mean([r["peak_contact_force_10ms_n"]
+                                                         for r in results])),
         "median_time_s": statistics.median(r["time_s"] for r in successes) if successes
         else math.nan,
         "median_bumps": statistics.median(r["bumps"] for r in results),

@@ -30,9 +30,9 @@ import yaml
 PHYSICS_RATE_HZ = 1000.0  # the simulator's lowest rate: 20+ mazes must fit on 2 cores
 SAMPLE_RATE_HZ = 500.0
 END_EFFECTORS = ("left_end_effector", "right_end_effector")
-# Contact forces are scored averaged over 10 ms (5 samples at 500 Hz): a rigid sphere's
-# contact impulse in one 1 ms physics step is no force anything would feel or measure.
-FORCE_WINDOW_SAMPLES = 5
+# Contact forces are scored as in the compliance issue (5): the true end-effector/wall normal
+# force at every physics step, unfiltered; its 10 ms average is reported beside it.
+FORCE_WINDOW_SAMPLES = int(round(0.01 * PHYSICS_RATE_HZ))
 
 
 @dataclass
@@ -63,8 +63,9 @@ class TrialResult:
     body_collisions: int
     body_collision_links: list
     body_collision_episodes: list
-    peak_contact_force_n: float
-    peak_raw_contact_force_n: float
+    peak_contact_force_n: float  # true, per end-effector, every physics step, unfiltered [N]
+    peak_contact_force_10ms_n: float  # the same averaged over 10 ms [N]
+    peak_force_context: dict
     odometry_error_m: float
     solve_ms_median: float
     truth_path: np.ndarray
@@ -93,14 +94,16 @@ def bumper_posture() -> dict:
 
 
 class TruthRecorder:
-    """Evaluation only: the true base path, body collisions and end-effector contact forces."""
+    """Evaluation only: the true base path, body collisions and end-effector contact forces.
+    `sample()` after every physics step."""
 
     def __init__(self, sim):
         self._sim = sim
         self.path = [self._xy()]
         self.collision_links: dict[str, int] = {}
-        self.peak_force_n = 0.0
-        self.peak_raw_force_n = 0.0
+        self.peak_force_n = 0.0  # unfiltered, per end-effector
+        self.peak_force_10ms_n = 0.0
+        self.peak_context: dict = {}  # what the robot was doing at the unfiltered peak
         self._recent = {name: [0.0] * FORCE_WINDOW_SAMPLES for name in END_EFFECTORS}
         self._in_collision = False
         self.collision_events = 0
@@ -129,8 +132,11 @@ class TruthRecorder:
             recent = self._recent[name]
             recent.append(force)
             del recent[0]
-            self.peak_raw_force_n = max(self.peak_raw_force_n, force)
-            self.peak_force_n = max(self.peak_force_n, sum(recent) / len(recent))
+            if force > self.peak_force_n:
+                self.peak_force_n = force
+                self.peak_context = {"link": name, "force_n": round(force, 2),
+                                     **self.context()}
+            self.peak_force_10ms_n = max(self.peak_force_10ms_n, sum(recent) / len(recent))
         if body and not self._in_collision:
             self.collision_events += 1
             self.episodes.append(self._episode(xy, hits))
@@ -260,9 +266,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                     progress(now, navigator.state, navigator.stats.bumps)
             if now >= settings.time_limit_s:
                 break
-            if not base.step(chunk):
+            if not base.step(chunk, truth.sample):
                 break
-            truth.sample()
             if k % nav_every == 0:
                 odom_path.append(pose()[:2])
             k += 1
@@ -284,7 +289,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             body_collision_links=sorted(truth.collision_links),
             body_collision_episodes=truth.episodes,
             peak_contact_force_n=truth.peak_force_n,
-            peak_raw_contact_force_n=truth.peak_raw_force_n,
+            peak_contact_force_10ms_n=truth.peak_force_10ms_n,
+            peak_force_context=truth.peak_context,
             odometry_error_m=float(np.linalg.norm(odo - final)),
             solve_ms_median=float(np.median(solves) * 1e3) if solves else math.nan,
             truth_path=true_xy, odom_path=np.array(odom_path), snapshots=snapshots,
@@ -308,8 +314,10 @@ class _DriveBase:
     def command_twist(self, linear_m_s: float, angular_rad_s: float) -> None:
         self.sim.command_base_velocity(linear_m_s, angular_rad_s)
 
-    def step(self, physics_steps: int) -> bool:
-        self.sim.step(physics_steps)
+    def step(self, physics_steps: int, each_physics_step) -> bool:
+        for _ in range(physics_steps):
+            self.sim.step(1)
+            each_physics_step()
         return True
 
 
@@ -328,7 +336,7 @@ class _BalancingBase:
     def command_twist(self, linear_m_s: float, angular_rad_s: float) -> None:
         self.robot.controller.command_twist(linear_m_s, angular_rad_s)
 
-    def step(self, physics_steps: int) -> bool:
-        out = self.robot.period()
+    def step(self, physics_steps: int, each_physics_step) -> bool:
+        out = self.robot.period(each_physics_step)
         self.fallen = self.fallen or out.fallen or self.robot.truly_fallen()
         return not self.fallen

@@ -2,7 +2,10 @@
 # (ros2 run ubot5_planner navigator_node --ros-args --params-file ...).
 navigator_node:
   ros__parameters:
-    cruise_speed_m_s: 0.2         # constant speed along the streamline [m/s]
+    cruise_speed_m_s: 0.2         # speed where the way ahead was driven before [m/s]
+    explore_speed_m_s: 0.05       # speed where it was not (impact force ~ speed) [m/s]
+    driven_ahead_m: 0.4           # the way ahead: this far along the heading ... [m]
+    driven_tolerance_m: 0.1       # ... each point this close to the path driven [m]
     turn_gain_per_s: 1.5          # turn rate = gain x heading error [1/s]
     max_turn_rate_rad_s: 0.8
     turn_in_place_rad: 0.7        # turn in place beyond this heading error [rad] ...

@@ -8,6 +8,8 @@ from ubot5_planner.planner import HarmonicPlanner
 from ubot5_planner.potential_field import NoPathError
 from ubot5_planner.streamline_guide import PathGuide
 
+ONE_SPEED = {"explore_speed_m_s": NavigatorConfig().cruise_speed_m_s}  # no exploring slow-down
+
 
 class Kinematic:
     """A unicycle that follows the commands exactly: the navigator's test robot."""
@@ -56,14 +58,14 @@ def test_reaches_a_goal_in_an_open_room_with_ramped_speeds():
     speeds = [o.linear_m_s for o in outputs]
     steps = [b - a for a, b in zip(speeds, speeds[1:])]
     assert max(steps) <= c.linear_accel_m_s2 * 0.02 + 1e-9  # linear ramps
-    assert max(speeds) == pytest.approx(c.cruise_speed_m_s, abs=1e-6)
+    assert max(speeds) == pytest.approx(c.explore_speed_m_s, abs=1e-6)  # nothing driven ahead
 
 
 def test_bump_stops_backs_up_inserts_and_goes_around():
     planner = HarmonicPlanner()
     planner.set_goals([(2.0, 0.0)])
     planner.set_start(-1.5, 0.0)
-    nav = Navigator(PlannerGuide(planner))
+    nav = Navigator(PlannerGuide(planner), NavigatorConfig(**ONE_SPEED))
     robot = Kinematic(-1.5, 0.0, 0.0)
     nav.start(0.0, robot.pose)
     wall_x = 0.0
@@ -140,7 +142,7 @@ def _bumped_navigator(config, contact_base):
 
 
 def test_backs_up_until_the_turning_circle_is_clear_of_the_wall_felt():
-    config = NavigatorConfig(backup_distance_m=0.15, turn_clearance_m=0.4,
+    config = NavigatorConfig(**ONE_SPEED, backup_distance_m=0.15, turn_clearance_m=0.4,
                              max_backup_distance_m=0.6)
     nav, robot = _bumped_navigator(config, [0.19, 0.0, 0.3])
     wall_x = robot.pose[0] + 0.19
@@ -155,13 +157,13 @@ def test_backs_up_until_the_turning_circle_is_clear_of_the_wall_felt():
 
 
 def test_backing_up_is_capped_and_clear_walls_need_no_extra():
-    capped = NavigatorConfig(backup_distance_m=0.15, turn_clearance_m=1.5,
+    capped = NavigatorConfig(**ONE_SPEED, backup_distance_m=0.15, turn_clearance_m=1.5,
                              max_backup_distance_m=0.3)
     nav, robot = _bumped_navigator(capped, [0.19, 0.0, 0.3])
     start_x = robot.pose[0]
     _run(nav, robot, 15.0, until=lambda: nav.state in ("driving", "turning"))
     assert start_x - robot.pose[0] == pytest.approx(0.3, abs=0.03)
-    plain = NavigatorConfig(backup_distance_m=0.15, turn_clearance_m=0.2)
+    plain = NavigatorConfig(**ONE_SPEED, backup_distance_m=0.15, turn_clearance_m=0.2)
     nav, robot = _bumped_navigator(plain, [0.19, 0.0, 0.3])
     start_x = robot.pose[0]
     _run(nav, robot, 15.0, until=lambda: nav.state in ("driving", "turning"))
@@ -169,8 +171,8 @@ def test_backing_up_is_capped_and_clear_walls_need_no_extra():
 
 
 def test_approach_speed_near_walls_felt_before():
-    config = NavigatorConfig(cruise_speed_m_s=0.2, approach_speed_m_s=0.08,
-                             approach_distance_m=0.6)
+    config = NavigatorConfig(cruise_speed_m_s=0.2, explore_speed_m_s=0.2,
+                             approach_speed_m_s=0.08, approach_distance_m=0.6)
     nav, robot = _bumped_navigator(config, [0.19, 0.0, 0.3])
     wall_x = robot.pose[0] + 0.19
     assert nav.wall_clearance_m(wall_x, 0.1) == pytest.approx(0.0, abs=1e-9)
@@ -191,8 +193,36 @@ def test_approach_speed_near_walls_felt_before():
     assert NavigatorConfig().approach_speed_m_s == NavigatorConfig().cruise_speed_m_s
 
 
+def test_cruise_speed_only_where_the_way_ahead_was_driven_before():
+    planner = HarmonicPlanner()
+    planner.set_goals([(2.0, 0.0)])
+    planner.set_start(0.0, 0.0)
+    nav = Navigator(PlannerGuide(planner), NavigatorConfig(cruise_speed_m_s=0.2,
+                                                           explore_speed_m_s=0.05))
+    nav.start(0.0, (0.0, 0.0, 0.0))
+    for k in range(41):  # odometry along y = 0 from x = 0 to 1 m
+        nav.update(0.1 * k, (0.025 * k, 0.0, 0.0))
+    assert nav.driven_ahead(0.2, 0.0, 0.0)  # along the strip, either way
+    assert nav.driven_ahead(0.8, 0.05, math.pi)
+    assert not nav.driven_ahead(0.7, 0.0, 0.0)  # the last 0.1 m ahead is new
+    assert not nav.driven_ahead(0.5, 0.0, math.pi / 2)  # across it
+    assert not nav.driven_ahead(0.2, 0.2, 0.0)  # beside it
+    # Driving back along it is at cruise speed; beyond x = 1 at the explore speed.
+    robot = Kinematic(0.1, 0.0, 0.0)
+    nav = Navigator(PlannerGuide(planner), nav.config)
+    nav.start(0.0, robot.pose)
+    nav._driven = [(0.05 * k, 0.0) for k in range(25)]  # driven before: x 0 to 1.2 m
+    outputs, _ = _run(nav, robot, 60.0)
+
+    assert nav.state == "arrived"
+    along = [o.linear_m_s for o in outputs[:40] if o.state == "driving"]
+    assert max(along) == pytest.approx(0.2, abs=1e-6)
+    late = [o.linear_m_s for o in outputs[-40:] if o.state == "driving"]
+    assert max(late) == pytest.approx(0.05, abs=1e-6)
+
+
 def test_backing_up_blocked_behind_ends_after_the_stall_time():
-    config = NavigatorConfig(backup_stall_s=2.0)
+    config = NavigatorConfig(**ONE_SPEED, backup_stall_s=2.0)
     nav, robot = _bumped_navigator(config, [0.19, 0.0, 0.3])
     blocked = Kinematic(*robot.pose)
     blocked.move = lambda v, w, dt: None  # something behind: it cannot reverse
@@ -211,7 +241,8 @@ def test_backing_up_blocked_behind_ends_after_the_stall_time():
 
 
 def test_reversing_straight_when_the_backup_turn_gain_is_zero():
-    nav, robot = _bumped_navigator(NavigatorConfig(backup_turn_gain_per_s=0.0), [0.19, 0.1, 0.3])
+    nav, robot = _bumped_navigator(NavigatorConfig(**ONE_SPEED, backup_turn_gain_per_s=0.0),
+                                   [0.19, 0.1, 0.3])
     robot.pose[2] = 0.6  # not facing downhill: with a gain it would turn while reversing
     outputs, _ = _run(nav, robot, 10.0, until=lambda: nav.state in ("driving", "turning"))
     backing = [o for o in outputs if o.state == "backing_up"]

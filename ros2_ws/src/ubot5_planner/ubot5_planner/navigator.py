@@ -38,6 +38,7 @@ from ubot5_planner.bump_obstacles import BumpError, contact_in_grid_frame
 from ubot5_planner.planner import HarmonicPlanner
 from ubot5_planner.potential_field import NoPathError
 
+DRIVEN_SPACING_M = 0.05
 STATES = ("idle", "driving", "turning", "bumped", "backing_up", "replanning", "arrived",
           "no_path", "stopped", "error")
 
@@ -50,7 +51,10 @@ class NavigatorError(ValueError):
 class NavigatorConfig:
     """Speeds [m/s], rates [rad/s], angles [rad], distances [m], times [s]."""
 
-    cruise_speed_m_s: float = 0.2
+    cruise_speed_m_s: float = 0.2  # where the way ahead was driven before
+    explore_speed_m_s: float = 0.05  # where it was not: the next bump may be there
+    driven_ahead_m: float = 0.4  # the way ahead: this far along the heading ...
+    driven_tolerance_m: float = 0.1  # ... each point this close to the path driven so far
     turn_gain_per_s: float = 1.5
     max_turn_rate_rad_s: float = 0.8
     turn_in_place_rad: float = 0.7
@@ -83,8 +87,8 @@ class NavigatorConfig:
             raise NavigatorError("resume_drive_rad must be below turn_in_place_rad")
         if self.max_backup_distance_m < self.backup_distance_m:
             raise NavigatorError("max_backup_distance_m must be >= backup_distance_m")
-        if self.approach_speed_m_s <= 0:
-            raise NavigatorError("approach_speed_m_s must be > 0")
+        if self.approach_speed_m_s <= 0 or self.explore_speed_m_s <= 0:
+            raise NavigatorError("approach_speed_m_s and explore_speed_m_s must be > 0")
 
 
 @dataclass
@@ -184,6 +188,7 @@ class Navigator:
         self._backup_progress = (0.0, 0.0)  # (distance reversed [m], when it last grew [s])
         self._wall_points: list[tuple[float, float]] = []  # felt walls, grid frame [m]
         self._wall_tangents: list[tuple[float, float]] = []
+        self._driven: list[tuple[float, float]] = []  # the path driven, every 5 cm [m]
 
     # -- commands ----------------------------------------------------------------------------
     def start(self, now_s: float, pose) -> None:
@@ -229,6 +234,9 @@ class Navigator:
         if self._last_pose is not None and self.state not in ("idle",):
             self.stats.distance_m += math.hypot(x - self._last_pose[0], y - self._last_pose[1])
         self._last_pose, self._last_time = (x, y, yaw), now_s
+        if self.state != "idle" and (not self._driven or math.hypot(
+                x - self._driven[-1][0], y - self._driven[-1][1]) >= DRIVEN_SPACING_M):
+            self._driven.append((x, y))
         if self._start_time is not None and self.state not in ("arrived", "no_path", "stopped",
                                                                 "error", "idle"):
             self.stats.elapsed_s = now_s - self._start_time
@@ -291,10 +299,25 @@ class Navigator:
             return 0.0, math.copysign(c.turn_in_place_rate_rad_s, error)
         w = float(np.clip(c.turn_gain_per_s * error, -c.max_turn_rate_rad_s,
                           c.max_turn_rate_rad_s))
-        speed = c.cruise_speed_m_s
+        speed = c.cruise_speed_m_s if self.driven_ahead(x, y, yaw) else min(
+            c.explore_speed_m_s, c.cruise_speed_m_s)
         if c.approach_speed_m_s < speed and self.wall_clearance_m(x, y) < c.approach_distance_m:
             speed = c.approach_speed_m_s
         return speed, w
+
+    def driven_ahead(self, x_m: float, y_m: float, yaw_rad: float) -> bool:
+        """True when the way ahead (`driven_ahead_m` along the heading, every 5 cm) lies on
+        the path driven so far (each point within `driven_tolerance_m` of it): the body has
+        been there, so no wall can be; elsewhere the next bump may come any moment."""
+        c = self.config
+        if len(self._driven) < 2 or c.driven_ahead_m <= 0:
+            return c.driven_ahead_m <= 0
+        ahead = np.arange(DRIVEN_SPACING_M, c.driven_ahead_m + 1e-9, DRIVEN_SPACING_M)
+        probes = np.array([x_m, y_m]) + ahead[:, None] * [math.cos(yaw_rad), math.sin(yaw_rad)]
+        driven = np.asarray(self._driven)
+        gaps = np.hypot(probes[:, None, 0] - driven[None, :, 0],
+                        probes[:, None, 1] - driven[None, :, 1]).min(axis=1)
+        return bool((gaps <= c.driven_tolerance_m).all())
 
     def wall_clearance_m(self, x_m: float, y_m: float) -> float:
         """Distance [m] from (x, y) to the nearest wall patch felt so far (inf: none): each

@@ -76,6 +76,8 @@ class NavigatorNode(Node):
         try:
             config = NavigatorConfig(
                 cruise_speed_m_s=p["cruise_speed_m_s"], turn_gain_per_s=p["turn_gain_per_s"],
+                explore_speed_m_s=p["explore_speed_m_s"], driven_ahead_m=p["driven_ahead_m"],
+                driven_tolerance_m=p["driven_tolerance_m"],
                 max_turn_rate_rad_s=p["max_turn_rate_rad_s"],
                 turn_in_place_rad=p["turn_in_place_rad"], resume_drive_rad=p["resume_drive_rad"],
                 turn_in_place_rate_rad_s=p["turn_in_place_rate_rad_s"],
@@ -117,7 +119,8 @@ class NavigatorNode(Node):
         self.create_timer(1.0 / p["control_rate_hz"], self._control)
         self.create_timer(0.5, self._publish_status)
         self.get_logger().info(
-            f"navigator up: {config.cruise_speed_m_s:.2f} m/s, turn in place beyond "
+            f"navigator up: {config.explore_speed_m_s:.2f} m/s exploring, "
+            f"{config.cruise_speed_m_s:.2f} m/s where driven before, turn in place beyond "
             f"{math.degrees(config.turn_in_place_rad):.0f} deg, back up "
             f"{config.backup_distance_m:.2f} m on a bump")
 
@@ -126,7 +129,17 @@ class NavigatorNode(Node):
         d = NavigatorConfig()
         return {
             "cruise_speed_m_s": declare("cruise_speed_m_s", d.cruise_speed_m_s,
-                                        "constant speed along the streamline [m/s]", 0.01, 2.0),
+                                        "speed along the streamline where the way ahead "
+                                        "was driven before [m/s]", 0.01, 2.0),
+            "explore_speed_m_s": declare("explore_speed_m_s", d.explore_speed_m_s,
+                                         "speed where it was not (a bump may come: the "
+                                         "impact force grows with it) [m/s]", 0.01, 2.0),
+            "driven_ahead_m": declare("driven_ahead_m", d.driven_ahead_m,
+                                      "the way ahead checked against the path driven "
+                                      "(0: always cruise) [m]", 0.0, 5.0),
+            "driven_tolerance_m": declare("driven_tolerance_m", d.driven_tolerance_m,
+                                          "a point ahead counts as driven within this of the "
+                                          "path driven [m]", 0.0, 1.0),
             "turn_gain_per_s": declare("turn_gain_per_s", d.turn_gain_per_s,
                                        "turn rate per heading error [1/s]", 0.0, 20.0),
             "max_turn_rate_rad_s": declare("max_turn_rate_rad_s", d.max_turn_rate_rad_s,
