@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 from ubot5_planner.navigator import Navigator, NavigatorConfig, NavigatorError, PlannerGuide
 from ubot5_planner.planner import HarmonicPlanner
@@ -128,14 +129,18 @@ def test_bad_settings_and_poses_raise():
         nav.update(0.0, [math.nan, 0.0, 0.0])
 
 
-def _bumped_navigator(config, contact_base):
-    """A navigator that has just felt a wall across x = 0 (contact at `contact_base`)."""
+def _bumped_navigator(config, contact_base, driven_m=1.0):
+    """A navigator that drove `driven_m` along y = 0 and has just felt a wall across x = 0
+    (contact at `contact_base`)."""
     planner = HarmonicPlanner()
     planner.set_goals([(2.0, 0.0)])
     planner.set_start(-1.5, 0.0)
     nav = Navigator(PlannerGuide(planner), config)
     robot = Kinematic(-contact_base[0], 0.0, 0.0)
-    nav.start(0.0, robot.pose)
+    steps = int(round(driven_m / 0.025))
+    nav.start(-0.1 * steps, (robot.pose[0] - driven_m, 0.0, 0.0))
+    for k in range(steps + 1):  # odometry along the way driven (a kinematic replay)
+        nav.update(-0.1 * (steps - k), (robot.pose[0] - driven_m + 0.025 * k, 0.0, 0.0))
     assert nav.state == "driving"
     assert nav.on_contact(contact_base, [-1.0, 0.0, 0.0], list(robot.pose), "left")
     return nav, robot
@@ -168,6 +173,36 @@ def test_backing_up_is_capped_and_clear_walls_need_no_extra():
     start_x = robot.pose[0]
     _run(nav, robot, 15.0, until=lambda: nav.state in ("driving", "turning"))
     assert start_x - robot.pose[0] == pytest.approx(0.15, abs=0.03)
+
+
+def test_backing_up_retraces_the_path_driven_and_ends_where_it_ends():
+    planner = HarmonicPlanner()
+    planner.set_goals([(2.0, 0.0)])
+    planner.set_start(-1.5, 0.0)
+    config = NavigatorConfig(**ONE_SPEED, backup_distance_m=0.15, turn_clearance_m=1.0,
+                             max_backup_distance_m=0.8)
+    nav = Navigator(PlannerGuide(planner), config)
+    # an L: up x = -0.6 from y = -0.6 to 0, then along y = 0 to x = -0.19; then the bump
+    corner = [(-0.6, -0.6 + 0.025 * k, math.pi / 2) for k in range(24)]
+    along = [(-0.6 + 0.025 * k, 0.0, 0.0) for k in range(17)]
+    nav.start(-4.1, corner[0])
+    for k, pose in enumerate(corner + along):
+        nav.update(-4.1 + 0.1 * k, pose)
+    robot = Kinematic(*along[-1])
+    assert nav.on_contact([0.19, 0.0, 0.3], [-1.0, 0.0, 0.0], list(robot.pose), "left")
+    poses = []
+    _run(nav, robot, 20.0, on_step=lambda t, r, n: poses.append(tuple(r.pose)),
+         until=lambda: nav.state in ("driving", "turning"))
+    driven = np.array([p[:2] for p in corner + along])
+    gaps = [np.hypot(*(driven - p[:2]).T).min() for p in poses]
+    assert max(gaps) < 0.06  # the rear followed the L round its corner
+    assert min(p[1] for p in poses) < -0.1  # and went down the first leg
+    # reversing ended by the 0.8 m cap, short of the L's end
+    assert math.hypot(poses[-1][0] + 0.19, poses[-1][1]) < 0.85
+    nav, robot = _bumped_navigator(config, [0.19, 0.0, 0.3], driven_m=0.3)
+    start_x = robot.pose[0]
+    _run(nav, robot, 15.0, until=lambda: nav.state in ("driving", "turning"))
+    assert start_x - robot.pose[0] == pytest.approx(0.3 - 0.1, abs=0.05)  # nothing known behind
 
 
 def test_approach_speed_near_walls_felt_before():

@@ -1,21 +1,22 @@
 """The maze navigator (thesis 5.2), ROS-free: follows the planner's streamline by touch.
 
-Drives at a constant speed along the steepest-descent direction of the harmonic function,
-with a turn rate proportional to the heading error; turns in place (zero speed, constant
-turn rate) when the error exceeds `turn_in_place_rad` until it is below `resume_drive_rad`;
-ramps the speed references linearly. On a bump (a contact event from a compliant
-end-effector) it stops (braking at `bump_decel_m_s2`), backs up `backup_distance_m` by
-odometry along the gradient towards the high potential (turning to face downhill while
-reversing, gain `backup_turn_gain_per_s`; 0 reverses straight, over the strip just driven:
-that avoided a rear wheel swung into a wall end in maze 5 but made mazes 8 and 10 much longer
-in the experiment), and on
-until the circle the robot sweeps turning in place (`turn_clearance_m` from its centre: the
-end-effectors reach 0.28 m) is clear of every wall patch felt so far (at most
-`max_backup_distance_m`; or until reversing gains less than 1 cm in `backup_stall_s`: something
-behind), then inserts every contact sensed since the bump into the planner,
-re-plans and goes on. Within `approach_distance_m` of a wall patch felt before it drives at
-`approach_speed_m_s` (a wall felt once makes its corners and neighbours likely near). Stops
-at a goal, or when no path is left.
+Drives along the steepest-descent direction of the harmonic function at
+`explore_speed_m_s` where the way ahead is new (an unknown wall may be met any moment: the
+impact force grows with the speed) and at `cruise_speed_m_s` where the way ahead
+(`driven_ahead_m` along the heading) lies on the path it has driven (the body has been
+there), with a turn rate proportional to the heading error; turns in place (zero speed,
+constant turn rate) when the error exceeds `turn_in_place_rad` until it is below
+`resume_drive_rad`; ramps the speed references linearly. On a bump (a contact event from a
+compliant end-effector) it stops (braking at `bump_decel_m_s2`) and backs up by odometry
+along the path it drove before the bump (the rear steered onto it, gain
+`backup_turn_gain_per_s`; 0 reverses straight): nothing senses behind, and only where the
+body has been is known to be clear. It reverses `backup_distance_m` and on until the circle
+the robot sweeps turning in place (`turn_clearance_m` from its centre: the end-effectors
+reach 0.28 m) is clear of every wall patch felt so far (at most `max_backup_distance_m`; or
+until the path driven is used up; or until reversing gains less than 1 cm in
+`backup_stall_s`: something behind), then inserts every contact sensed since the bump into
+the planner, re-plans and goes on. Within `approach_distance_m` of a wall patch felt before
+it drives at `approach_speed_m_s` at most. Stops at a goal, or when no path is left.
 
 `update()` takes the odometry pose in the grid frame and returns the body twist for
 /cmd_vel. Contacts come in through `on_contact()` (base-frame point and normal, as in
@@ -39,6 +40,7 @@ from ubot5_planner.planner import HarmonicPlanner
 from ubot5_planner.potential_field import NoPathError
 
 DRIVEN_SPACING_M = 0.05
+RETRACE_AHEAD_M = 0.1  # reversing heads the rear for the driven path's point this far back
 STATES = ("idle", "driving", "turning", "bumped", "backing_up", "replanning", "arrived",
           "no_path", "stopped", "error")
 
@@ -66,7 +68,7 @@ class NavigatorConfig:
     angular_accel_rad_s2: float = 3.0
     backup_distance_m: float = 0.15
     backup_speed_m_s: float = 0.1
-    backup_turn_gain_per_s: float = 1.5  # 0: reverse straight
+    backup_turn_gain_per_s: float = 1.5  # steer back along the path driven; 0: straight
     stop_settle_s: float = 0.4
     stopped_speed_m_s: float = 0.02
     max_contacts_per_bump: int = 4
@@ -189,6 +191,7 @@ class Navigator:
         self._wall_points: list[tuple[float, float]] = []  # felt walls, grid frame [m]
         self._wall_tangents: list[tuple[float, float]] = []
         self._driven: list[tuple[float, float]] = []  # the path driven, every 5 cm [m]
+        self._retrace = 0  # reversing: index of the driven path's point the rear heads for
 
     # -- commands ----------------------------------------------------------------------------
     def start(self, now_s: float, pose) -> None:
@@ -254,6 +257,7 @@ class Navigator:
             if not moving and now_s - self._state_since >= self.config.stop_settle_s:
                 self._backup_from = (x, y)
                 self._backup_progress = (0.0, now_s)
+                self._retrace = len(self._driven) - 1
                 self._set("backing_up", now_s, "backing up")
         elif self.state == "backing_up":
             travelled = math.hypot(x - self._backup_from[0], y - self._backup_from[1])
@@ -261,7 +265,8 @@ class Navigator:
             if travelled >= self._backup_progress[0] + 0.01:
                 self._backup_progress = (travelled, now_s)
             stalled = now_s - self._backup_progress[1] >= c.backup_stall_s
-            if stalled or travelled >= c.max_backup_distance_m or (
+            target_w, retraced = self._backup_turn(x, y, yaw)
+            if stalled or retraced or travelled >= c.max_backup_distance_m or (
                     travelled >= c.backup_distance_m
                     and self.wall_clearance_m(x, y) >= c.turn_clearance_m):
                 self.stats.inserted_contacts += self.guide.insert(self._contacts)
@@ -270,7 +275,6 @@ class Navigator:
                 replanned = True
             else:
                 target_v = -self.config.backup_speed_m_s
-                target_w = self._backup_turn(x, y, yaw)
         elif self.state == "replanning":
             replanned = self._replan(now_s, (x, y, yaw))
         c = self.config
@@ -332,20 +336,24 @@ class Navigator:
                         self.config.wall_patch_half_length_m)
         return float(np.linalg.norm(offset - along[:, None] * tangents, axis=1).min())
 
-    def _backup_turn(self, x: float, y: float, yaw: float) -> float:
-        """While reversing, turn to face downhill (if `backup_turn_gain_per_s` > 0)."""
-        if self.config.backup_turn_gain_per_s == 0.0:
-            return 0.0  # straight back
-        try:
-            heading = self.guide.heading(x, y)
-        except NoPathError:
-            return 0.0
-        error = math.remainder(heading - yaw, 2 * math.pi)
-        if abs(error) > math.pi / 2:
-            return 0.0  # facing uphill already: reverse straight
+    def _backup_turn(self, x: float, y: float, yaw: float) -> tuple[float, bool]:
+        """While reversing, steer the rear back along the path driven before the bump (gain
+        `backup_turn_gain_per_s`; 0: straight back): there is no sensor behind, and only where
+        the body has been is known to be clear. Returns the turn rate [rad/s] and whether the
+        path driven is used up (nothing known behind)."""
         c = self.config
+        driven = self._driven
+        while self._retrace > 0 and math.hypot(driven[self._retrace][0] - x,
+                                               driven[self._retrace][1] - y) < RETRACE_AHEAD_M:
+            self._retrace -= 1
+        tx, ty = driven[self._retrace] if driven else (x, y)
+        if self._retrace == 0 and math.hypot(tx - x, ty - y) < RETRACE_AHEAD_M:
+            return 0.0, True
+        if c.backup_turn_gain_per_s == 0.0:
+            return 0.0, False
+        error = math.remainder(math.atan2(ty - y, tx - x) - (yaw + math.pi), 2 * math.pi)
         return float(np.clip(c.backup_turn_gain_per_s * error, -c.max_turn_rate_rad_s,
-                             c.max_turn_rate_rad_s))
+                             c.max_turn_rate_rad_s)), False
 
     def _replan(self, now_s: float, pose) -> bool:
         """Ask the guide for a path; True once it answered (path or no path)."""
