@@ -38,7 +38,7 @@ DESCRIPTION = "cross random unknown 5 m mazes by touch: success, path ratio, con
 DEFAULT_TRIALS = 20
 QUICK_TRIALS = 2
 QUICK_TIME_LIMIT_S = 60.0
-TIME_LIMIT_S = 300.0  # exploring every dead end of a 5 x 5 maze takes up to ~4 min
+TIME_LIMIT_S = 900.0  # the issue sets none; at the explore speed a long maze takes ~10 min
 
 
 def _trial(args):

@@ -3,14 +3,15 @@
 navigator_node:
   ros__parameters:
     cruise_speed_m_s: 0.2         # speed where the way ahead was driven before [m/s]
-    explore_speed_m_s: 0.05       # speed where it was not (impact force ~ speed) [m/s]
+    explore_speed_m_s: 0.045      # speed where it was not (impact force ~ speed) [m/s]
+    explore_turn_rate_rad_s: 0.3  # turn rate limit there (end-effector sweep) [rad/s]
     driven_ahead_m: 0.4           # the way ahead: this far along the heading ... [m]
     driven_tolerance_m: 0.1       # ... each point this close to the path driven [m]
     turn_gain_per_s: 1.5          # turn rate = gain x heading error [1/s]
     max_turn_rate_rad_s: 0.8
     turn_in_place_rad: 0.7        # turn in place beyond this heading error [rad] ...
     resume_drive_rad: 0.25        # ... until it is below this [rad]
-    turn_in_place_rate_rad_s: 0.6
+    turn_in_place_rate_rad_s: 0.3
     linear_accel_m_s2: 0.4        # speed reference ramp [m/s^2]
     backup_distance_m: 0.15       # reverse this far after a bump [m]
     backup_speed_m_s: 0.1

@@ -6,7 +6,9 @@ impact force grows with the speed) and at `cruise_speed_m_s` where the way ahead
 (`driven_ahead_m` along the heading) lies on the path it has driven (the body has been
 there), with a turn rate proportional to the heading error; turns in place (zero speed,
 constant turn rate) when the error exceeds `turn_in_place_rad` until it is below
-`resume_drive_rad`; ramps the speed references linearly. On a bump (a contact event from a
+`resume_drive_rad`; the turn rate is capped at `explore_turn_rate_rad_s` where the way is new
+(the end-effectors, 0.24 m from the centre, sweep into unknown walls too); ramps the speed
+references linearly. On a bump (a contact event from a
 compliant end-effector) it stops (braking at `bump_decel_m_s2`) and backs up by odometry
 along the path it drove before the bump (the rear steered onto it, gain
 `backup_turn_gain_per_s`; 0 reverses straight): nothing senses behind, and only where the
@@ -54,14 +56,15 @@ class NavigatorConfig:
     """Speeds [m/s], rates [rad/s], angles [rad], distances [m], times [s]."""
 
     cruise_speed_m_s: float = 0.2  # where the way ahead was driven before
-    explore_speed_m_s: float = 0.05  # where it was not: the next bump may be there
+    explore_speed_m_s: float = 0.045  # where it was not: the next bump may be there
+    explore_turn_rate_rad_s: float = 0.3  # turn rate limit there (end-effectors sweep 0.24 m)
     driven_ahead_m: float = 0.4  # the way ahead: this far along the heading ...
     driven_tolerance_m: float = 0.1  # ... each point this close to the path driven so far
     turn_gain_per_s: float = 1.5
     max_turn_rate_rad_s: float = 0.8
     turn_in_place_rad: float = 0.7
     resume_drive_rad: float = 0.25
-    turn_in_place_rate_rad_s: float = 0.6
+    turn_in_place_rate_rad_s: float = 0.3
     linear_accel_m_s2: float = 0.4
     linear_decel_m_s2: float = 1.0
     bump_decel_m_s2: float = 3.0
@@ -301,10 +304,11 @@ class Navigator:
             self._set("driving", now_s, "following the streamline")
         if self.state == "turning":
             return 0.0, math.copysign(c.turn_in_place_rate_rad_s, error)
-        w = float(np.clip(c.turn_gain_per_s * error, -c.max_turn_rate_rad_s,
-                          c.max_turn_rate_rad_s))
-        speed = c.cruise_speed_m_s if self.driven_ahead(x, y, yaw) else min(
-            c.explore_speed_m_s, c.cruise_speed_m_s)
+        known = self.driven_ahead(x, y, yaw)
+        speed = c.cruise_speed_m_s if known else min(c.explore_speed_m_s, c.cruise_speed_m_s)
+        w_max = c.max_turn_rate_rad_s if known else min(c.explore_turn_rate_rad_s,
+                                                         c.max_turn_rate_rad_s)
+        w = float(np.clip(c.turn_gain_per_s * error, -w_max, w_max))
         if c.approach_speed_m_s < speed and self.wall_clearance_m(x, y) < c.approach_distance_m:
             speed = c.approach_speed_m_s
         return speed, w

@@ -77,6 +77,7 @@ class NavigatorNode(Node):
             config = NavigatorConfig(
                 cruise_speed_m_s=p["cruise_speed_m_s"], turn_gain_per_s=p["turn_gain_per_s"],
                 explore_speed_m_s=p["explore_speed_m_s"], driven_ahead_m=p["driven_ahead_m"],
+                explore_turn_rate_rad_s=p["explore_turn_rate_rad_s"],
                 driven_tolerance_m=p["driven_tolerance_m"],
                 max_turn_rate_rad_s=p["max_turn_rate_rad_s"],
                 turn_in_place_rad=p["turn_in_place_rad"], resume_drive_rad=p["resume_drive_rad"],
@@ -134,6 +135,10 @@ class NavigatorNode(Node):
             "explore_speed_m_s": declare("explore_speed_m_s", d.explore_speed_m_s,
                                          "speed where it was not (a bump may come: the "
                                          "impact force grows with it) [m/s]", 0.01, 2.0),
+            "explore_turn_rate_rad_s": declare("explore_turn_rate_rad_s",
+                                               d.explore_turn_rate_rad_s,
+                                               "turn rate limit while driving where the way "
+                                               "is new [rad/s]", 0.01, 5.0),
             "driven_ahead_m": declare("driven_ahead_m", d.driven_ahead_m,
                                       "the way ahead checked against the path driven "
                                       "(0: always cruise) [m]", 0.0, 5.0),
