@@ -40,8 +40,8 @@ def _one_wall_room():
 def crossing():
     maze = _one_wall_room()
     settings = CrossingSettings(real_time_factor=1.0, lockstep_timeout_s=0.05,
-                                publish_rate_hz=250.0, time_limit_s=60.0,
-                                wall_timeout_s=240.0, grid_cells=45,
+                                publish_rate_hz=250.0, time_limit_s=150.0,
+                                wall_timeout_s=480.0, grid_cells=45,
                                 log_dir=ROOT / "results" / "test_logs" / "maze_over_dds")
     lines = []
     result = DdsCrossing(maze, settings, env=dict(os.environ), progress=lines.append).run()

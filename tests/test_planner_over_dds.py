@@ -101,8 +101,12 @@ def nodes(probe):
                           "-p", "size_x_m:=4.0", "-p", "size_y_m:=4.0", "-p",
                           "resolution_m:=0.05", "-p", "origin_x_m:=-1.0", "-p",
                           "origin_y_m:=-2.0", "-p", "path_rate_hz:=4.0", log_name="planner")
+    # The node graph's plumbing at the old full speed everywhere (the exploring slow-down is
+    # the navigator core's, tested in ubot5_planner/test, and runs in test_maze_over_dds).
     navigator = NodeProcess(ROS2, "run", "ubot5_planner", "navigator_node", "--ros-args",
-                            "-p", "use_compliance:=false", log_name="navigator")
+                            "-p", "use_compliance:=false", "-p", "explore_speed_m_s:=0.2",
+                            "-p", "explore_turn_rate_rad_s:=0.8",
+                            "-p", "turn_in_place_rate_rad_s:=0.6", log_name="navigator")
     probe.subscribe(OccupancyGrid, "/planner/grid", qos=LATCHED)
     probe.subscribe(Image, "/planner/potential", qos=LATCHED)
     probe.subscribe(Path, "/planner/path", qos=RELIABLE)

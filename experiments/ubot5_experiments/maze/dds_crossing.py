@@ -42,7 +42,7 @@ class CrossingSettings:
     # rate; half the simulator's default halves the DDS traffic every node handles.
     publish_rate_hz: float = 250.0
     sim_seed: int = 0
-    time_limit_s: float = 300.0
+    time_limit_s: float = 900.0
     wall_timeout_s: float = 1800.0
     grid_cells: int = 75
     cruise_speed_m_s: float | None = None  # None: the navigator's default

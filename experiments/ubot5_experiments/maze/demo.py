@@ -18,7 +18,8 @@ def main(argv=None) -> int:
                         help="the simulator's real-time factor (at most: lockstep slows it)")
     parser.add_argument("--lockstep", type=float, default=0.05,
                         help="simulator lockstep timeout [s] (0: free-running)")
-    parser.add_argument("--time-limit", type=float, default=300.0, help="simulated [s]")
+    parser.add_argument("--time-limit", type=float, default=900.0,
+                        help="simulated [s] (the maze experiment's limit)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "demo_maze")
     args = parser.parse_args(argv)
     from ubot5_sim.maze_generator import generate_maze

@@ -9,7 +9,10 @@ from ubot5_planner.planner import HarmonicPlanner
 from ubot5_planner.potential_field import NoPathError
 from ubot5_planner.streamline_guide import PathGuide
 
-ONE_SPEED = {"explore_speed_m_s": NavigatorConfig().cruise_speed_m_s}  # no exploring slow-down
+# No exploring slow-down: the bump-handling tests at full speed and turn rates.
+ONE_SPEED = {"explore_speed_m_s": NavigatorConfig().cruise_speed_m_s,
+             "explore_turn_rate_rad_s": NavigatorConfig().max_turn_rate_rad_s,
+             "turn_in_place_rate_rad_s": 0.6}
 
 
 class Kinematic:
@@ -48,7 +51,7 @@ def test_reaches_a_goal_in_an_open_room_with_ramped_speeds():
     nav = Navigator(PlannerGuide(planner))
     robot = Kinematic(yaw=math.pi)  # facing away: it turns in place first
     nav.start(0.0, robot.pose)
-    outputs, _ = _run(nav, robot, 40.0)
+    outputs, _ = _run(nav, robot, 80.0)
     assert nav.state == "arrived"
     assert math.hypot(robot.pose[0] - 1.5, robot.pose[1] - 1.0) < 0.2
     states = [o.state for o in outputs]
