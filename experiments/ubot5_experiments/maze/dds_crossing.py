@@ -4,7 +4,8 @@ force estimator, compliance controller, planner node and navigator node, each it
 process, on the caller's ROS domain.
 
 Bumps are the compliance controller's deflection contacts (`contact_sources:=deflection` for
-the planner and the navigator), as in the in-process experiment; the force estimator runs and
+the planner and the navigator), as in the in-process experiment, and the navigator's stall
+bumps (source "stall", taken by the planner); the force estimator runs and
 publishes its wrenches and contacts beside them.
 
 The side that runs it (`DdsCrossing`, an rclpy node in its own context) only sets the
@@ -140,7 +141,7 @@ class DdsCrossing:
                     + ["-p", "use_sim_time:=true", "-p", "age_reference:=clock"])
         self._start("planner", node + ["ubot5_planner", "planner_node"]
                     + params("ubot5_planner", "planner_node")
-                    + ["-p", "use_sim_time:=true", "-p", "contact_sources:=deflection",
+                    + ["-p", "use_sim_time:=true", "-p", "contact_sources:=deflection,stall",
                        "-p", f"size_x_m:={size}",
                        "-p", f"size_y_m:={size}", "-p", f"resolution_m:={size / s.grid_cells}",
                        "-p", f"origin_x_m:={maze.origin_m[0]}",

@@ -18,6 +18,8 @@ navigator_node:
     backup_turn_gain_per_s: 1.5   # turn to face downhill while reversing (0: straight) [1/s]
     turn_clearance_m: 0.34        # ... and on until walls felt are this far (turn sweep) [m]
     max_backup_distance_m: 0.35   # ... but never further [m]
+    drive_stall_s: 3.0            # driving that gains < 1 cm in this long is a bump (stall) [s]
+    base_frame_id: base_link      # frame of the stall contact events it sends
     backup_stall_s: 2.0           # ... and stop when blocked behind (< 1 cm in this long) [s]
     approach_speed_m_s: 0.2       # speed near walls felt before (= cruise: no slow-down) [m/s]
     approach_distance_m: 0.5      # "near" [m]

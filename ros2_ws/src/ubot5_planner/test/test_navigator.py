@@ -208,6 +208,24 @@ def test_backing_up_retraces_the_path_driven_and_ends_where_it_ends():
     assert start_x - robot.pose[0] == pytest.approx(0.3 - 0.1, abs=0.05)  # nothing known behind
 
 
+def test_driving_held_where_no_end_effector_feels_it_is_a_bump():
+    planner = HarmonicPlanner()
+    planner.set_goals([(2.0, 0.0)])
+    planner.set_start(-1.5, 0.0)
+    nav = Navigator(PlannerGuide(planner), NavigatorConfig(**ONE_SPEED, drive_stall_s=3.0))
+    robot = Kinematic(-1.0, 0.0, 0.0)
+    nav.start(0.0, robot.pose)
+    _run(nav, robot, 2.0)
+    assert nav.state == "driving" and nav.stats.bumps == 0
+    robot.move = lambda v, w, dt: None  # the body against a post: the wheels get nowhere
+    outputs, t = _run(nav, robot, 5.0, t0=2.0, until=lambda: nav.state == "bumped")
+    assert nav.state == "bumped" and nav.stats.bumps == 1
+    assert 3.0 <= len(outputs) * 0.02 <= 3.0 + 0.1
+    assert "no end-effector" in nav.message
+    outputs, _ = _run(nav, robot, 5.0, t0=t, until=lambda: nav.state == "backing_up")
+    assert nav.state == "backing_up"  # and it backs off as after any bump
+
+
 def test_approach_speed_near_walls_felt_before():
     config = NavigatorConfig(cruise_speed_m_s=0.2, explore_speed_m_s=0.2,
                              approach_speed_m_s=0.08, approach_distance_m=0.6)

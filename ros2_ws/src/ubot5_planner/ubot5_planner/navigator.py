@@ -18,7 +18,10 @@ reach 0.28 m) is clear of every wall patch felt so far (at most `max_backup_dist
 until the path driven is used up; or until reversing gains less than 1 cm in
 `backup_stall_s`: something behind), then inserts every contact sensed since the bump into
 the planner, re-plans and goes on. Within `approach_distance_m` of a wall patch felt before
-it drives at `approach_speed_m_s` at most. Stops at a goal, or when no path is left.
+it drives at `approach_speed_m_s` at most. Driving forward that gains < 1 cm by odometry
+in `drive_stall_s` is a bump too (something holds the body where no end-effector feels it:
+a wall end between the two spheres), put into the grid 0.15 m ahead. Stops at a goal, or
+when no path is left.
 
 `update()` takes the odometry pose in the grid frame and returns the body twist for
 /cmd_vel. Contacts come in through `on_contact()` (base-frame point and normal, as in
@@ -42,6 +45,7 @@ from ubot5_planner.planner import HarmonicPlanner
 from ubot5_planner.potential_field import NoPathError
 
 DRIVEN_SPACING_M = 0.05
+STALL_CONTACT_AHEAD_M = 0.15  # a stall is put into the grid as a wall this far ahead [m]
 RETRACE_AHEAD_M = 0.1  # reversing heads the rear for the driven path's point this far back
 STATES = ("idle", "driving", "turning", "bumped", "backing_up", "replanning", "arrived",
           "no_path", "stopped", "error")
@@ -78,6 +82,7 @@ class NavigatorConfig:
     turn_clearance_m: float = 0.34  # end-effector sweep 0.28 m + margin
     max_backup_distance_m: float = 0.35
     backup_stall_s: float = 2.0  # reversing that gains < 1 cm in this long ends (blocked behind)
+    drive_stall_s: float = 3.0  # driving that gains < 1 cm in this long is a bump (0: off)
     wall_patch_half_length_m: float = 0.25  # a contact stands for this much wall each side
     approach_speed_m_s: float = 0.2  # = cruise: no slow-down
     approach_distance_m: float = 0.5
@@ -194,6 +199,8 @@ class Navigator:
         self._wall_points: list[tuple[float, float]] = []  # felt walls, grid frame [m]
         self._wall_tangents: list[tuple[float, float]] = []
         self._driven: list[tuple[float, float]] = []  # the path driven, every 5 cm [m]
+        self.stall_contact: Contact | None = None  # the last stall bump (for the node to send)
+        self._drive_progress: tuple[float, float, float] | None = None  # x, y [m], since [s]
         self._retrace = 0  # reversing: index of the driven path's point the rear heads for
 
     # -- commands ----------------------------------------------------------------------------
@@ -253,6 +260,11 @@ class Navigator:
         if self.state in ("driving", "turning"):
             if self.guide.at_goal(x, y):
                 self._set("arrived", now_s, "at the goal")
+            elif self._blocked_ahead(now_s, x, y):
+                self.on_contact([STALL_CONTACT_AHEAD_M, 0.0, 0.0], [-1.0, 0.0, 0.0], (x, y, yaw),
+                                "body")
+                self.stall_contact = self._contacts[-1] if self._contacts else None
+                self.message = "blocked ahead where no end-effector felt it"
             else:
                 target_v, target_w = self._follow(now_s, x, y, yaw)
         elif self.state == "bumped":
@@ -312,6 +324,21 @@ class Navigator:
         if c.approach_speed_m_s < speed and self.wall_clearance_m(x, y) < c.approach_distance_m:
             speed = c.approach_speed_m_s
         return speed, w
+
+    def _blocked_ahead(self, now_s: float, x: float, y: float) -> bool:
+        """Driving forward (speed reference at least `stopped_speed_m_s`) that gains < 1 cm by
+        odometry in `drive_stall_s`: something holds the body where no end-effector feels it
+        (a wall end between the spheres)."""
+        c = self.config
+        anchor = self._drive_progress
+        if (self.state != "driving" or self._linear.value < c.stopped_speed_m_s
+                or anchor is None or math.hypot(x - anchor[0], y - anchor[1]) >= 0.01):
+            self._drive_progress = (x, y, now_s)
+            return False
+        if c.drive_stall_s > 0 and now_s - anchor[2] >= c.drive_stall_s:
+            self._drive_progress = None
+            return True
+        return False
 
     def driven_ahead(self, x_m: float, y_m: float, yaw_rad: float) -> bool:
         """True when the way ahead (`driven_ahead_m` along the heading, every 5 cm) lies on

@@ -44,6 +44,7 @@ from ubot5_planner.streamline_guide import PathGuide
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+STALL_SOURCE = "stall"  # contact events this node sends for its stall bumps
 EVENT_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
 PATH_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -85,7 +86,7 @@ class NavigatorNode(Node):
                 linear_accel_m_s2=p["linear_accel_m_s2"], backup_distance_m=p["backup_distance_m"],
                 backup_speed_m_s=p["backup_speed_m_s"], turn_clearance_m=p["turn_clearance_m"],
                 max_backup_distance_m=p["max_backup_distance_m"],
-                backup_stall_s=p["backup_stall_s"],
+                backup_stall_s=p["backup_stall_s"], drive_stall_s=p["drive_stall_s"],
                 backup_turn_gain_per_s=p["backup_turn_gain_per_s"],
                 approach_speed_m_s=p["approach_speed_m_s"],
                 approach_distance_m=p["approach_distance_m"])
@@ -104,6 +105,7 @@ class NavigatorNode(Node):
         self._last_state = None
         group = ReentrantCallbackGroup()
         self._cmd_pub = self.create_publisher(Twist, "cmd_vel", COMMAND_QOS)
+        self._contact_pub = self.create_publisher(ContactEvent, "contact_events", EVENT_QOS)
         self._status_pub = self.create_publisher(NavigatorStatus, "navigator/status", 10)
         self._posture_pub = self.create_publisher(JointState, "joint_position_commands",
                                                   COMMAND_QOS)
@@ -178,6 +180,12 @@ class NavigatorNode(Node):
             "backup_stall_s": declare("backup_stall_s", d.backup_stall_s,
                                       "stop reversing when it gains < 1 cm in this long "
                                       "(blocked behind) [s]", 0.1, 60.0),
+            "base_frame_id": declare("base_frame_id", "base_link",
+                                     "frame of the stall contact events sent"),
+            "drive_stall_s": declare("drive_stall_s", d.drive_stall_s,
+                                     "driving that gains < 1 cm in this long is a bump "
+                                     "(blocked where no end-effector feels it; sent as a "
+                                     "contact event of source 'stall'; 0: off) [s]", 0.0, 60.0),
             "approach_speed_m_s": declare("approach_speed_m_s", d.approach_speed_m_s,
                                           "speed within approach_distance_m of a wall felt "
                                           "before (>= cruise: no slow-down) [m/s]", 0.01, 2.0),
@@ -233,7 +241,7 @@ class NavigatorNode(Node):
         if self._pose is None or not self._running:
             return
         wanted = {s.strip() for s in self._p["contact_sources"].split(",") if s.strip()}
-        if wanted and msg.source not in wanted:
+        if msg.source == STALL_SOURCE or (wanted and msg.source not in wanted):
             return
         point = [msg.contact_point.x, msg.contact_point.y, msg.contact_point.z]
         normal = [msg.contact_normal.x, msg.contact_normal.y, msg.contact_normal.z]
@@ -302,10 +310,26 @@ class NavigatorNode(Node):
         twist = Twist()
         twist.linear.x, twist.angular.z = out.linear_m_s, out.angular_rad_s
         self._cmd_pub.publish(twist)
+        if self.navigator.stall_contact is not None:
+            self._publish_stall(self.navigator.stall_contact)
+            self.navigator.stall_contact = None
         if out.state != self._last_state:
             self._publish_status()
             if out.state in ("arrived", "no_path"):
                 self.get_logger().info(f"navigator: {out.state} ({out.message})")
+
+    def _publish_stall(self, contact) -> None:
+        """A stall bump as a contact event (source "stall"), for the planner node to insert."""
+        event = ContactEvent()
+        event.header.stamp = self.get_clock().now().to_msg()
+        event.header.frame_id = self._p["base_frame_id"]
+        event.arm, event.source = contact.arm, STALL_SOURCE
+        p, n = contact.point_base_m, contact.normal_base
+        event.contact_point.x, event.contact_point.y, event.contact_point.z = (float(v) for v in p)
+        event.contact_normal.x, event.contact_normal.y, event.contact_normal.z = (
+            float(v) for v in n)
+        self._contact_pub.publish(event)
+        self.get_logger().info("blocked ahead where no end-effector felt it: a stall bump")
 
     def _publish_status(self) -> None:
         nav = self.navigator
