@@ -2,18 +2,24 @@
 # (ros2 run ubot5_planner navigator_node --ros-args --params-file ...).
 navigator_node:
   ros__parameters:
-    cruise_speed_m_s: 0.2         # constant speed along the streamline [m/s]
+    cruise_speed_m_s: 0.2         # speed where the way ahead was driven before [m/s]
+    explore_speed_m_s: 0.045      # speed where it was not (impact force ~ speed) [m/s]
+    explore_turn_rate_rad_s: 0.3  # turn rate limit there (end-effector sweep) [rad/s]
+    driven_ahead_m: 0.4           # the way ahead: this far along the heading ... [m]
+    driven_tolerance_m: 0.1       # ... each point this close to the path driven [m]
     turn_gain_per_s: 1.5          # turn rate = gain x heading error [1/s]
     max_turn_rate_rad_s: 0.8
     turn_in_place_rad: 0.7        # turn in place beyond this heading error [rad] ...
     resume_drive_rad: 0.25        # ... until it is below this [rad]
-    turn_in_place_rate_rad_s: 0.6
+    turn_in_place_rate_rad_s: 0.3
     linear_accel_m_s2: 0.4        # speed reference ramp [m/s^2]
     backup_distance_m: 0.15       # reverse this far after a bump [m]
     backup_speed_m_s: 0.1
     backup_turn_gain_per_s: 1.5   # turn to face downhill while reversing (0: straight) [1/s]
     turn_clearance_m: 0.34        # ... and on until walls felt are this far (turn sweep) [m]
     max_backup_distance_m: 0.35   # ... but never further [m]
+    drive_stall_s: 3.0            # driving that gains < 1 cm in this long is a bump (stall) [s]
+    base_frame_id: base_link      # frame of the stall contact events it sends
     backup_stall_s: 2.0           # ... and stop when blocked behind (< 1 cm in this long) [s]
     approach_speed_m_s: 0.2       # speed near walls felt before (= cruise: no slow-down) [m/s]
     approach_distance_m: 0.5      # "near" [m]

@@ -2,11 +2,17 @@
 
 import math
 
+import numpy as np
 import pytest
 from ubot5_planner.navigator import Navigator, NavigatorConfig, NavigatorError, PlannerGuide
 from ubot5_planner.planner import HarmonicPlanner
 from ubot5_planner.potential_field import NoPathError
 from ubot5_planner.streamline_guide import PathGuide
+
+# No exploring slow-down: the bump-handling tests at full speed and turn rates.
+ONE_SPEED = {"explore_speed_m_s": NavigatorConfig().cruise_speed_m_s,
+             "explore_turn_rate_rad_s": NavigatorConfig().max_turn_rate_rad_s,
+             "turn_in_place_rate_rad_s": 0.6}
 
 
 class Kinematic:
@@ -45,7 +51,7 @@ def test_reaches_a_goal_in_an_open_room_with_ramped_speeds():
     nav = Navigator(PlannerGuide(planner))
     robot = Kinematic(yaw=math.pi)  # facing away: it turns in place first
     nav.start(0.0, robot.pose)
-    outputs, _ = _run(nav, robot, 40.0)
+    outputs, _ = _run(nav, robot, 80.0)
     assert nav.state == "arrived"
     assert math.hypot(robot.pose[0] - 1.5, robot.pose[1] - 1.0) < 0.2
     states = [o.state for o in outputs]
@@ -56,14 +62,14 @@ def test_reaches_a_goal_in_an_open_room_with_ramped_speeds():
     speeds = [o.linear_m_s for o in outputs]
     steps = [b - a for a, b in zip(speeds, speeds[1:])]
     assert max(steps) <= c.linear_accel_m_s2 * 0.02 + 1e-9  # linear ramps
-    assert max(speeds) == pytest.approx(c.cruise_speed_m_s, abs=1e-6)
+    assert max(speeds) == pytest.approx(c.explore_speed_m_s, abs=1e-6)  # nothing driven ahead
 
 
 def test_bump_stops_backs_up_inserts_and_goes_around():
     planner = HarmonicPlanner()
     planner.set_goals([(2.0, 0.0)])
     planner.set_start(-1.5, 0.0)
-    nav = Navigator(PlannerGuide(planner))
+    nav = Navigator(PlannerGuide(planner), NavigatorConfig(**ONE_SPEED))
     robot = Kinematic(-1.5, 0.0, 0.0)
     nav.start(0.0, robot.pose)
     wall_x = 0.0
@@ -126,21 +132,25 @@ def test_bad_settings_and_poses_raise():
         nav.update(0.0, [math.nan, 0.0, 0.0])
 
 
-def _bumped_navigator(config, contact_base):
-    """A navigator that has just felt a wall across x = 0 (contact at `contact_base`)."""
+def _bumped_navigator(config, contact_base, driven_m=1.0):
+    """A navigator that drove `driven_m` along y = 0 and has just felt a wall across x = 0
+    (contact at `contact_base`)."""
     planner = HarmonicPlanner()
     planner.set_goals([(2.0, 0.0)])
     planner.set_start(-1.5, 0.0)
     nav = Navigator(PlannerGuide(planner), config)
     robot = Kinematic(-contact_base[0], 0.0, 0.0)
-    nav.start(0.0, robot.pose)
+    steps = int(round(driven_m / 0.025))
+    nav.start(-0.1 * steps, (robot.pose[0] - driven_m, 0.0, 0.0))
+    for k in range(steps + 1):  # odometry along the way driven (a kinematic replay)
+        nav.update(-0.1 * (steps - k), (robot.pose[0] - driven_m + 0.025 * k, 0.0, 0.0))
     assert nav.state == "driving"
     assert nav.on_contact(contact_base, [-1.0, 0.0, 0.0], list(robot.pose), "left")
     return nav, robot
 
 
 def test_backs_up_until_the_turning_circle_is_clear_of_the_wall_felt():
-    config = NavigatorConfig(backup_distance_m=0.15, turn_clearance_m=0.4,
+    config = NavigatorConfig(**ONE_SPEED, backup_distance_m=0.15, turn_clearance_m=0.4,
                              max_backup_distance_m=0.6)
     nav, robot = _bumped_navigator(config, [0.19, 0.0, 0.3])
     wall_x = robot.pose[0] + 0.19
@@ -155,22 +165,70 @@ def test_backs_up_until_the_turning_circle_is_clear_of_the_wall_felt():
 
 
 def test_backing_up_is_capped_and_clear_walls_need_no_extra():
-    capped = NavigatorConfig(backup_distance_m=0.15, turn_clearance_m=1.5,
+    capped = NavigatorConfig(**ONE_SPEED, backup_distance_m=0.15, turn_clearance_m=1.5,
                              max_backup_distance_m=0.3)
     nav, robot = _bumped_navigator(capped, [0.19, 0.0, 0.3])
     start_x = robot.pose[0]
     _run(nav, robot, 15.0, until=lambda: nav.state in ("driving", "turning"))
     assert start_x - robot.pose[0] == pytest.approx(0.3, abs=0.03)
-    plain = NavigatorConfig(backup_distance_m=0.15, turn_clearance_m=0.2)
+    plain = NavigatorConfig(**ONE_SPEED, backup_distance_m=0.15, turn_clearance_m=0.2)
     nav, robot = _bumped_navigator(plain, [0.19, 0.0, 0.3])
     start_x = robot.pose[0]
     _run(nav, robot, 15.0, until=lambda: nav.state in ("driving", "turning"))
     assert start_x - robot.pose[0] == pytest.approx(0.15, abs=0.03)
 
 
+def test_backing_up_retraces_the_path_driven_and_ends_where_it_ends():
+    planner = HarmonicPlanner()
+    planner.set_goals([(2.0, 0.0)])
+    planner.set_start(-1.5, 0.0)
+    config = NavigatorConfig(**ONE_SPEED, backup_distance_m=0.15, turn_clearance_m=1.0,
+                             max_backup_distance_m=0.8)
+    nav = Navigator(PlannerGuide(planner), config)
+    # an L: up x = -0.6 from y = -0.6 to 0, then along y = 0 to x = -0.19; then the bump
+    corner = [(-0.6, -0.6 + 0.025 * k, math.pi / 2) for k in range(24)]
+    along = [(-0.6 + 0.025 * k, 0.0, 0.0) for k in range(17)]
+    nav.start(-4.1, corner[0])
+    for k, pose in enumerate(corner + along):
+        nav.update(-4.1 + 0.1 * k, pose)
+    robot = Kinematic(*along[-1])
+    assert nav.on_contact([0.19, 0.0, 0.3], [-1.0, 0.0, 0.0], list(robot.pose), "left")
+    poses = []
+    _run(nav, robot, 20.0, on_step=lambda t, r, n: poses.append(tuple(r.pose)),
+         until=lambda: nav.state in ("driving", "turning"))
+    driven = np.array([p[:2] for p in corner + along])
+    gaps = [np.hypot(*(driven - p[:2]).T).min() for p in poses]
+    assert max(gaps) < 0.06  # the rear followed the L round its corner
+    assert min(p[1] for p in poses) < -0.1  # and went down the first leg
+    # reversing ended by the 0.8 m cap, short of the L's end
+    assert math.hypot(poses[-1][0] + 0.19, poses[-1][1]) < 0.85
+    nav, robot = _bumped_navigator(config, [0.19, 0.0, 0.3], driven_m=0.3)
+    start_x = robot.pose[0]
+    _run(nav, robot, 15.0, until=lambda: nav.state in ("driving", "turning"))
+    assert start_x - robot.pose[0] == pytest.approx(0.3 - 0.1, abs=0.05)  # nothing known behind
+
+
+def test_driving_held_where_no_end_effector_feels_it_is_a_bump():
+    planner = HarmonicPlanner()
+    planner.set_goals([(2.0, 0.0)])
+    planner.set_start(-1.5, 0.0)
+    nav = Navigator(PlannerGuide(planner), NavigatorConfig(**ONE_SPEED, drive_stall_s=3.0))
+    robot = Kinematic(-1.0, 0.0, 0.0)
+    nav.start(0.0, robot.pose)
+    _run(nav, robot, 2.0)
+    assert nav.state == "driving" and nav.stats.bumps == 0
+    robot.move = lambda v, w, dt: None  # the body against a post: the wheels get nowhere
+    outputs, t = _run(nav, robot, 5.0, t0=2.0, until=lambda: nav.state == "bumped")
+    assert nav.state == "bumped" and nav.stats.bumps == 1
+    assert 3.0 <= len(outputs) * 0.02 <= 3.0 + 0.1
+    assert "no end-effector" in nav.message
+    outputs, _ = _run(nav, robot, 5.0, t0=t, until=lambda: nav.state == "backing_up")
+    assert nav.state == "backing_up"  # and it backs off as after any bump
+
+
 def test_approach_speed_near_walls_felt_before():
-    config = NavigatorConfig(cruise_speed_m_s=0.2, approach_speed_m_s=0.08,
-                             approach_distance_m=0.6)
+    config = NavigatorConfig(cruise_speed_m_s=0.2, explore_speed_m_s=0.2,
+                             approach_speed_m_s=0.08, approach_distance_m=0.6)
     nav, robot = _bumped_navigator(config, [0.19, 0.0, 0.3])
     wall_x = robot.pose[0] + 0.19
     assert nav.wall_clearance_m(wall_x, 0.1) == pytest.approx(0.0, abs=1e-9)
@@ -191,8 +249,36 @@ def test_approach_speed_near_walls_felt_before():
     assert NavigatorConfig().approach_speed_m_s == NavigatorConfig().cruise_speed_m_s
 
 
+def test_cruise_speed_only_where_the_way_ahead_was_driven_before():
+    planner = HarmonicPlanner()
+    planner.set_goals([(2.0, 0.0)])
+    planner.set_start(0.0, 0.0)
+    nav = Navigator(PlannerGuide(planner), NavigatorConfig(cruise_speed_m_s=0.2,
+                                                           explore_speed_m_s=0.05))
+    nav.start(0.0, (0.0, 0.0, 0.0))
+    for k in range(41):  # odometry along y = 0 from x = 0 to 1 m
+        nav.update(0.1 * k, (0.025 * k, 0.0, 0.0))
+    assert nav.driven_ahead(0.2, 0.0, 0.0)  # along the strip, either way
+    assert nav.driven_ahead(0.8, 0.05, math.pi)
+    assert not nav.driven_ahead(0.7, 0.0, 0.0)  # the last 0.1 m ahead is new
+    assert not nav.driven_ahead(0.5, 0.0, math.pi / 2)  # across it
+    assert not nav.driven_ahead(0.2, 0.2, 0.0)  # beside it
+    # Driving back along it is at cruise speed; beyond x = 1 at the explore speed.
+    robot = Kinematic(0.1, 0.0, 0.0)
+    nav = Navigator(PlannerGuide(planner), nav.config)
+    nav.start(0.0, robot.pose)
+    nav._driven = [(0.05 * k, 0.0) for k in range(25)]  # driven before: x 0 to 1.2 m
+    outputs, _ = _run(nav, robot, 60.0)
+
+    assert nav.state == "arrived"
+    along = [o.linear_m_s for o in outputs[:40] if o.state == "driving"]
+    assert max(along) == pytest.approx(0.2, abs=1e-6)
+    late = [o.linear_m_s for o in outputs[-40:] if o.state == "driving"]
+    assert max(late) == pytest.approx(0.05, abs=1e-6)
+
+
 def test_backing_up_blocked_behind_ends_after_the_stall_time():
-    config = NavigatorConfig(backup_stall_s=2.0)
+    config = NavigatorConfig(**ONE_SPEED, backup_stall_s=2.0)
     nav, robot = _bumped_navigator(config, [0.19, 0.0, 0.3])
     blocked = Kinematic(*robot.pose)
     blocked.move = lambda v, w, dt: None  # something behind: it cannot reverse
@@ -211,7 +297,8 @@ def test_backing_up_blocked_behind_ends_after_the_stall_time():
 
 
 def test_reversing_straight_when_the_backup_turn_gain_is_zero():
-    nav, robot = _bumped_navigator(NavigatorConfig(backup_turn_gain_per_s=0.0), [0.19, 0.1, 0.3])
+    nav, robot = _bumped_navigator(NavigatorConfig(**ONE_SPEED, backup_turn_gain_per_s=0.0),
+                                   [0.19, 0.1, 0.3])
     robot.pose[2] = 0.6  # not facing downhill: with a gain it would turn while reversing
     outputs, _ = _run(nav, robot, 10.0, until=lambda: nav.state in ("driving", "turning"))
     backing = [o for o in outputs if o.state == "backing_up"]

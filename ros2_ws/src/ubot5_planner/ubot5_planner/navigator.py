@@ -1,21 +1,27 @@
 """The maze navigator (thesis 5.2), ROS-free: follows the planner's streamline by touch.
 
-Drives at a constant speed along the steepest-descent direction of the harmonic function,
-with a turn rate proportional to the heading error; turns in place (zero speed, constant
-turn rate) when the error exceeds `turn_in_place_rad` until it is below `resume_drive_rad`;
-ramps the speed references linearly. On a bump (a contact event from a compliant
-end-effector) it stops (braking at `bump_decel_m_s2`), backs up `backup_distance_m` by
-odometry along the gradient towards the high potential (turning to face downhill while
-reversing, gain `backup_turn_gain_per_s`; 0 reverses straight, over the strip just driven:
-that avoided a rear wheel swung into a wall end in maze 5 but made mazes 8 and 10 much longer
-in the experiment), and on
-until the circle the robot sweeps turning in place (`turn_clearance_m` from its centre: the
-end-effectors reach 0.28 m) is clear of every wall patch felt so far (at most
-`max_backup_distance_m`; or until reversing gains less than 1 cm in `backup_stall_s`: something
-behind), then inserts every contact sensed since the bump into the planner,
-re-plans and goes on. Within `approach_distance_m` of a wall patch felt before it drives at
-`approach_speed_m_s` (a wall felt once makes its corners and neighbours likely near). Stops
-at a goal, or when no path is left.
+Drives along the steepest-descent direction of the harmonic function at
+`explore_speed_m_s` where the way ahead is new (an unknown wall may be met any moment: the
+impact force grows with the speed) and at `cruise_speed_m_s` where the way ahead
+(`driven_ahead_m` along the heading) lies on the path it has driven (the body has been
+there), with a turn rate proportional to the heading error; turns in place (zero speed,
+constant turn rate) when the error exceeds `turn_in_place_rad` until it is below
+`resume_drive_rad`; the turn rate is capped at `explore_turn_rate_rad_s` where the way is new
+(the end-effectors, 0.24 m from the centre, sweep into unknown walls too); ramps the speed
+references linearly. On a bump (a contact event from a
+compliant end-effector) it stops (braking at `bump_decel_m_s2`) and backs up by odometry
+along the path it drove before the bump (the rear steered onto it, gain
+`backup_turn_gain_per_s`; 0 reverses straight): nothing senses behind, and only where the
+body has been is known to be clear. It reverses `backup_distance_m` and on until the circle
+the robot sweeps turning in place (`turn_clearance_m` from its centre: the end-effectors
+reach 0.28 m) is clear of every wall patch felt so far (at most `max_backup_distance_m`; or
+until the path driven is used up; or until reversing gains less than 1 cm in
+`backup_stall_s`: something behind), then inserts every contact sensed since the bump into
+the planner, re-plans and goes on. Within `approach_distance_m` of a wall patch felt before
+it drives at `approach_speed_m_s` at most. Driving forward that gains < 1 cm by odometry
+in `drive_stall_s` is a bump too (something holds the body where no end-effector feels it:
+a wall end between the two spheres), put into the grid 0.15 m ahead. Stops at a goal, or
+when no path is left.
 
 `update()` takes the odometry pose in the grid frame and returns the body twist for
 /cmd_vel. Contacts come in through `on_contact()` (base-frame point and normal, as in
@@ -38,6 +44,9 @@ from ubot5_planner.bump_obstacles import BumpError, contact_in_grid_frame
 from ubot5_planner.planner import HarmonicPlanner
 from ubot5_planner.potential_field import NoPathError
 
+DRIVEN_SPACING_M = 0.05
+STALL_CONTACT_AHEAD_M = 0.15  # a stall is put into the grid as a wall this far ahead [m]
+RETRACE_AHEAD_M = 0.1  # reversing heads the rear for the driven path's point this far back
 STATES = ("idle", "driving", "turning", "bumped", "backing_up", "replanning", "arrived",
           "no_path", "stopped", "error")
 
@@ -50,25 +59,30 @@ class NavigatorError(ValueError):
 class NavigatorConfig:
     """Speeds [m/s], rates [rad/s], angles [rad], distances [m], times [s]."""
 
-    cruise_speed_m_s: float = 0.2
+    cruise_speed_m_s: float = 0.2  # where the way ahead was driven before
+    explore_speed_m_s: float = 0.045  # where it was not: the next bump may be there
+    explore_turn_rate_rad_s: float = 0.3  # turn rate limit there (end-effectors sweep 0.24 m)
+    driven_ahead_m: float = 0.4  # the way ahead: this far along the heading ...
+    driven_tolerance_m: float = 0.1  # ... each point this close to the path driven so far
     turn_gain_per_s: float = 1.5
     max_turn_rate_rad_s: float = 0.8
     turn_in_place_rad: float = 0.7
     resume_drive_rad: float = 0.25
-    turn_in_place_rate_rad_s: float = 0.6
+    turn_in_place_rate_rad_s: float = 0.3
     linear_accel_m_s2: float = 0.4
     linear_decel_m_s2: float = 1.0
     bump_decel_m_s2: float = 3.0
     angular_accel_rad_s2: float = 3.0
     backup_distance_m: float = 0.15
     backup_speed_m_s: float = 0.1
-    backup_turn_gain_per_s: float = 1.5  # 0: reverse straight
+    backup_turn_gain_per_s: float = 1.5  # steer back along the path driven; 0: straight
     stop_settle_s: float = 0.4
     stopped_speed_m_s: float = 0.02
     max_contacts_per_bump: int = 4
     turn_clearance_m: float = 0.34  # end-effector sweep 0.28 m + margin
     max_backup_distance_m: float = 0.35
     backup_stall_s: float = 2.0  # reversing that gains < 1 cm in this long ends (blocked behind)
+    drive_stall_s: float = 3.0  # driving that gains < 1 cm in this long is a bump (0: off)
     wall_patch_half_length_m: float = 0.25  # a contact stands for this much wall each side
     approach_speed_m_s: float = 0.2  # = cruise: no slow-down
     approach_distance_m: float = 0.5
@@ -83,8 +97,8 @@ class NavigatorConfig:
             raise NavigatorError("resume_drive_rad must be below turn_in_place_rad")
         if self.max_backup_distance_m < self.backup_distance_m:
             raise NavigatorError("max_backup_distance_m must be >= backup_distance_m")
-        if self.approach_speed_m_s <= 0:
-            raise NavigatorError("approach_speed_m_s must be > 0")
+        if self.approach_speed_m_s <= 0 or self.explore_speed_m_s <= 0:
+            raise NavigatorError("approach_speed_m_s and explore_speed_m_s must be > 0")
 
 
 @dataclass
@@ -184,6 +198,10 @@ class Navigator:
         self._backup_progress = (0.0, 0.0)  # (distance reversed [m], when it last grew [s])
         self._wall_points: list[tuple[float, float]] = []  # felt walls, grid frame [m]
         self._wall_tangents: list[tuple[float, float]] = []
+        self._driven: list[tuple[float, float]] = []  # the path driven, every 5 cm [m]
+        self.stall_contact: Contact | None = None  # the last stall bump (for the node to send)
+        self._drive_progress: tuple[float, float, float] | None = None  # x, y [m], since [s]
+        self._retrace = 0  # reversing: index of the driven path's point the rear heads for
 
     # -- commands ----------------------------------------------------------------------------
     def start(self, now_s: float, pose) -> None:
@@ -229,6 +247,9 @@ class Navigator:
         if self._last_pose is not None and self.state not in ("idle",):
             self.stats.distance_m += math.hypot(x - self._last_pose[0], y - self._last_pose[1])
         self._last_pose, self._last_time = (x, y, yaw), now_s
+        if self.state != "idle" and (not self._driven or math.hypot(
+                x - self._driven[-1][0], y - self._driven[-1][1]) >= DRIVEN_SPACING_M):
+            self._driven.append((x, y))
         if self._start_time is not None and self.state not in ("arrived", "no_path", "stopped",
                                                                 "error", "idle"):
             self.stats.elapsed_s = now_s - self._start_time
@@ -239,6 +260,11 @@ class Navigator:
         if self.state in ("driving", "turning"):
             if self.guide.at_goal(x, y):
                 self._set("arrived", now_s, "at the goal")
+            elif self._blocked_ahead(now_s, x, y):
+                self.on_contact([STALL_CONTACT_AHEAD_M, 0.0, 0.0], [-1.0, 0.0, 0.0], (x, y, yaw),
+                                "body")
+                self.stall_contact = self._contacts[-1] if self._contacts else None
+                self.message = "blocked ahead where no end-effector felt it"
             else:
                 target_v, target_w = self._follow(now_s, x, y, yaw)
         elif self.state == "bumped":
@@ -246,6 +272,7 @@ class Navigator:
             if not moving and now_s - self._state_since >= self.config.stop_settle_s:
                 self._backup_from = (x, y)
                 self._backup_progress = (0.0, now_s)
+                self._retrace = len(self._driven) - 1
                 self._set("backing_up", now_s, "backing up")
         elif self.state == "backing_up":
             travelled = math.hypot(x - self._backup_from[0], y - self._backup_from[1])
@@ -253,7 +280,8 @@ class Navigator:
             if travelled >= self._backup_progress[0] + 0.01:
                 self._backup_progress = (travelled, now_s)
             stalled = now_s - self._backup_progress[1] >= c.backup_stall_s
-            if stalled or travelled >= c.max_backup_distance_m or (
+            target_w, retraced = self._backup_turn(x, y, yaw)
+            if stalled or retraced or travelled >= c.max_backup_distance_m or (
                     travelled >= c.backup_distance_m
                     and self.wall_clearance_m(x, y) >= c.turn_clearance_m):
                 self.stats.inserted_contacts += self.guide.insert(self._contacts)
@@ -262,7 +290,6 @@ class Navigator:
                 replanned = True
             else:
                 target_v = -self.config.backup_speed_m_s
-                target_w = self._backup_turn(x, y, yaw)
         elif self.state == "replanning":
             replanned = self._replan(now_s, (x, y, yaw))
         c = self.config
@@ -289,12 +316,43 @@ class Navigator:
             self._set("driving", now_s, "following the streamline")
         if self.state == "turning":
             return 0.0, math.copysign(c.turn_in_place_rate_rad_s, error)
-        w = float(np.clip(c.turn_gain_per_s * error, -c.max_turn_rate_rad_s,
-                          c.max_turn_rate_rad_s))
-        speed = c.cruise_speed_m_s
+        known = self.driven_ahead(x, y, yaw)
+        speed = c.cruise_speed_m_s if known else min(c.explore_speed_m_s, c.cruise_speed_m_s)
+        w_max = c.max_turn_rate_rad_s if known else min(c.explore_turn_rate_rad_s,
+                                                         c.max_turn_rate_rad_s)
+        w = float(np.clip(c.turn_gain_per_s * error, -w_max, w_max))
         if c.approach_speed_m_s < speed and self.wall_clearance_m(x, y) < c.approach_distance_m:
             speed = c.approach_speed_m_s
         return speed, w
+
+    def _blocked_ahead(self, now_s: float, x: float, y: float) -> bool:
+        """Driving forward (speed reference at least `stopped_speed_m_s`) that gains < 1 cm by
+        odometry in `drive_stall_s`: something holds the body where no end-effector feels it
+        (a wall end between the spheres)."""
+        c = self.config
+        anchor = self._drive_progress
+        if (self.state != "driving" or self._linear.value < c.stopped_speed_m_s
+                or anchor is None or math.hypot(x - anchor[0], y - anchor[1]) >= 0.01):
+            self._drive_progress = (x, y, now_s)
+            return False
+        if c.drive_stall_s > 0 and now_s - anchor[2] >= c.drive_stall_s:
+            self._drive_progress = None
+            return True
+        return False
+
+    def driven_ahead(self, x_m: float, y_m: float, yaw_rad: float) -> bool:
+        """True when the way ahead (`driven_ahead_m` along the heading, every 5 cm) lies on
+        the path driven so far (each point within `driven_tolerance_m` of it): the body has
+        been there, so no wall can be; elsewhere the next bump may come any moment."""
+        c = self.config
+        if len(self._driven) < 2 or c.driven_ahead_m <= 0:
+            return c.driven_ahead_m <= 0
+        ahead = np.arange(DRIVEN_SPACING_M, c.driven_ahead_m + 1e-9, DRIVEN_SPACING_M)
+        probes = np.array([x_m, y_m]) + ahead[:, None] * [math.cos(yaw_rad), math.sin(yaw_rad)]
+        driven = np.asarray(self._driven)
+        gaps = np.hypot(probes[:, None, 0] - driven[None, :, 0],
+                        probes[:, None, 1] - driven[None, :, 1]).min(axis=1)
+        return bool((gaps <= c.driven_tolerance_m).all())
 
     def wall_clearance_m(self, x_m: float, y_m: float) -> float:
         """Distance [m] from (x, y) to the nearest wall patch felt so far (inf: none): each
@@ -309,20 +367,24 @@ class Navigator:
                         self.config.wall_patch_half_length_m)
         return float(np.linalg.norm(offset - along[:, None] * tangents, axis=1).min())
 
-    def _backup_turn(self, x: float, y: float, yaw: float) -> float:
-        """While reversing, turn to face downhill (if `backup_turn_gain_per_s` > 0)."""
-        if self.config.backup_turn_gain_per_s == 0.0:
-            return 0.0  # straight back
-        try:
-            heading = self.guide.heading(x, y)
-        except NoPathError:
-            return 0.0
-        error = math.remainder(heading - yaw, 2 * math.pi)
-        if abs(error) > math.pi / 2:
-            return 0.0  # facing uphill already: reverse straight
+    def _backup_turn(self, x: float, y: float, yaw: float) -> tuple[float, bool]:
+        """While reversing, steer the rear back along the path driven before the bump (gain
+        `backup_turn_gain_per_s`; 0: straight back): there is no sensor behind, and only where
+        the body has been is known to be clear. Returns the turn rate [rad/s] and whether the
+        path driven is used up (nothing known behind)."""
         c = self.config
+        driven = self._driven
+        while self._retrace > 0 and math.hypot(driven[self._retrace][0] - x,
+                                               driven[self._retrace][1] - y) < RETRACE_AHEAD_M:
+            self._retrace -= 1
+        tx, ty = driven[self._retrace] if driven else (x, y)
+        if self._retrace == 0 and math.hypot(tx - x, ty - y) < RETRACE_AHEAD_M:
+            return 0.0, True
+        if c.backup_turn_gain_per_s == 0.0:
+            return 0.0, False
+        error = math.remainder(math.atan2(ty - y, tx - x) - (yaw + math.pi), 2 * math.pi)
         return float(np.clip(c.backup_turn_gain_per_s * error, -c.max_turn_rate_rad_s,
-                             c.max_turn_rate_rad_s))
+                             c.max_turn_rate_rad_s)), False
 
     def _replan(self, now_s: float, pose) -> bool:
         """Ask the guide for a path; True once it answered (path or no path)."""
