@@ -30,6 +30,9 @@ compliance_controller_node:
     # Friction compensation (fractions of the calibrated static friction, stiction_nm).
     friction_compensation_fraction: 0.9   # at rest, in the spring torque's direction
     coulomb_compensation_fraction: 0.6    # moving, in the direction of motion
+    yield_bias_n: 0.0                     # at rest, lean the compensation as if pushed this
+                                          # much along yield_direction [N] (maze bumper: 2)
+    yield_direction: [-1.0, 0.0, 0.0]     # base frame: the way the end-effector gives way
     # Deflection contacts (thesis 6: 2 cm between equilibrium and end-effector).
     deflection_contact_on_m: 0.02
     deflection_contact_off_m: 0.01

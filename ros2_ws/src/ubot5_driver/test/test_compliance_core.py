@@ -325,3 +325,31 @@ def test_endpoint_controller_converges_on_reachable_targets(table, offset):
     error = np.linalg.norm(ctl.model.end_effector_position_base("right") - target)
     assert error < 1e-3
     assert reached_at is not None and reached_at < distance / 0.1 + 0.5  # about the set speed
+
+
+def _rest_compensation_nm(table, **config):
+    """At rest at the equilibrium (no spring force): tau - tau_gravity [N m]."""
+    stiction = {name: {"gain": 1.0, "stiction_nm": 0.3} for name in (
+        "right_arm_tilt_joint", "right_arm_pan_joint", "right_arm_twist_joint",
+        "right_arm_elbow_joint")}
+    ctl = ArmComplianceController("right", ComplianceConfig(**config), gains=stiction,
+                                  table=table)
+    ctl.update(0.0, BUMPER, np.zeros(4))
+    ctl.set_mode("compliant")
+    cmd = ctl.update(DT, BUMPER, np.zeros(4))
+    assert np.allclose(cmd.spring_force_n, 0.0)
+    return ctl, cmd.torques_nm - ctl.model.gravity_torques_nm("right")
+
+
+def test_yield_bias_leans_the_rest_friction_compensation_toward_giving_way(table):
+    _, unbiased = _rest_compensation_nm(table)
+    np.testing.assert_allclose(unbiased, 0.0, atol=1e-9)  # no spring torque: no lean
+    ctl, biased = _rest_compensation_nm(table, yield_bias_n=2.0)
+    lean = ctl.model.jacobian_base("right").T @ np.array([-1.0, 0.0, 0.0])
+    leaning = np.abs(lean) * 2.0 > 0.05  # joints the bias turns past direction_torque_nm
+    assert leaning.any()
+    # those joints get 0.9 x their static friction, in the direction that moves the
+    # end-effector backward; the bias force itself is not applied
+    np.testing.assert_allclose(biased[leaning], 0.9 * 0.3 * np.sign(lean[leaning]), atol=0.02)
+    with pytest.raises(ComplianceError, match="unit vector"):
+        ComplianceConfig(yield_bias_n=2.0, yield_direction_base=(1.0, 1.0, 0.0))

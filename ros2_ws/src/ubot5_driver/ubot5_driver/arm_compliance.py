@@ -105,6 +105,14 @@ class ComplianceConfig:
     moving_velocity_rad_s: float = 0.003
     motion_memory_s: float = 0.2
     direction_torque_nm: float = 0.05
+    # Yield bias: at rest, the joints' friction compensation also leans as if the spring
+    # pushed `yield_bias_n` [N] along `yield_direction_base` (a unit vector in base axes,
+    # the way the end-effector should give way, e.g. (-1, 0, 0) for a bumper meeting walls
+    # ahead), so an expected contact meets the joints' static friction already mostly
+    # compensated instead of pushed against it. The force itself is not applied: below the
+    # static friction the arm stays put. 0 = off.
+    yield_direction_base: tuple = (-1.0, 0.0, 0.0)
+    yield_bias_n: float = 0.0
     workspace_margin_m: float = 0.01
     min_reach_m: float = 0.08
     floor_z_m: float = -0.10
@@ -123,8 +131,12 @@ class ComplianceConfig:
         for name in ("null_space_gain_per_s", "jacobian_damping_m", "blend_s",
                      "friction_compensation_fraction", "coulomb_compensation_fraction",
                      "motion_memory_s", "workspace_margin_m", "min_reach_m",
-                     "end_effector_radius_m"):
+                     "end_effector_radius_m", "yield_bias_n"):
             _finite_positive(getattr(self, name), name, allow_zero=True)
+        direction = np.asarray(self.yield_direction_base, dtype=float)
+        if direction.shape != (3,) or not np.isfinite(direction).all() or not (
+                abs(np.linalg.norm(direction) - 1.0) < 1e-6):
+            raise ComplianceError("yield_direction_base must be a unit vector (3 values)")
         if not math.isfinite(self.floor_z_m):
             raise ComplianceError("floor_z_m must be finite")
         if len(self.hold_stiffness_a_per_rad) != 4:
@@ -498,7 +510,10 @@ class ArmComplianceController:
             if profile.done(now_s):
                 self._profile = None
         tau_drive = jac.T @ (f_spring + f_profile)
-        direction, from_motion = self._motion_direction(now_s, qd, tau_drive)
+        tau_lean = tau_drive
+        if c.yield_bias_n > 0:
+            tau_lean = tau_drive + jac.T @ (c.yield_bias_n * np.asarray(c.yield_direction_base))
+        direction, from_motion = self._motion_direction(now_s, qd, tau_lean)
         tau_drive = tau_drive + self._friction_compensation_nm(direction, from_motion)
         if c.gravity_source == "sensed" and self._sensed_gravity_nm is not None:
             tau_gravity = self._sensed_gravity_nm

@@ -230,6 +230,14 @@ class ComplianceControllerNode(Node):
                 "coulomb_compensation_fraction", 0.6,
                 "moving: this fraction of the calibrated static friction, in the motion's "
                 "direction", 0.0, 1.5),
+            "yield_bias_n": d(
+                "yield_bias_n", 0.0,
+                "at rest the friction compensation leans as if the spring pushed this much "
+                "along yield_direction [N] (a bumper: walls ahead meet compensated joints); "
+                "0 = off", 0.0, 20.0),
+            "yield_direction": list(d(
+                "yield_direction", [-1.0, 0.0, 0.0],
+                "unit vector (base frame) along which the end-effector should give way")),
             "deflection_contact_on_m": d("deflection_contact_on_m", 0.02,
                                          "compliant arm: horizontal deflection that signals "
                                          "a contact [m] (thesis 6: 2 cm)", 0.001, 0.5),
@@ -282,7 +290,9 @@ class ComplianceControllerNode(Node):
                 hold_stiffness_a_per_rad=tuple(p["hold_stiffness_a_per_rad"]),
                 friction_compensation_fraction=p["friction_compensation_fraction"],
                 coulomb_compensation_fraction=p["coulomb_compensation_fraction"],
-                end_effector_radius_m=p["end_effector_radius_m"])
+                end_effector_radius_m=p["end_effector_radius_m"],
+                yield_bias_n=p["yield_bias_n"],
+                yield_direction_base=tuple(p["yield_direction"]))
         except ValueError as exc:
             raise ParameterRangeError(str(exc)) from exc
 
