@@ -4,7 +4,8 @@ force estimator, compliance controller, planner node and navigator node, each it
 process, on the caller's ROS domain.
 
 Bumps are the compliance controller's deflection contacts (`contact_sources:=deflection` for
-the planner and the navigator), as in the in-process experiment; the force estimator runs and
+the planner and the navigator), as in the in-process experiment, and the navigator's stall
+bumps (source "stall", taken by the planner); the force estimator runs and
 publishes its wrenches and contacts beside them.
 
 The side that runs it (`DdsCrossing`, an rclpy node in its own context) only sets the
@@ -25,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ubot5_experiments.maze.closed_loop import BUMPER_YIELD_BIAS_N
 from ubot5_experiments.node_processes import ROOT, Background
 
 ROS2 = ROOT / "scripts" / "bin" / "ros2"
@@ -42,7 +44,7 @@ class CrossingSettings:
     # rate; half the simulator's default halves the DDS traffic every node handles.
     publish_rate_hz: float = 250.0
     sim_seed: int = 0
-    time_limit_s: float = 300.0
+    time_limit_s: float = 900.0
     wall_timeout_s: float = 1800.0
     grid_cells: int = 75
     cruise_speed_m_s: float | None = None  # None: the navigator's default
@@ -137,10 +139,11 @@ class DdsCrossing:
                     + params("ubot5_force", "force_estimator_node"))
         self._start("compliance", node + ["ubot5_driver", "compliance_controller_node"]
                     + params("ubot5_driver", "compliance_controller_node")
-                    + ["-p", "use_sim_time:=true", "-p", "age_reference:=clock"])
+                    + ["-p", "use_sim_time:=true", "-p", "age_reference:=clock",
+                       "-p", f"yield_bias_n:={BUMPER_YIELD_BIAS_N}"])
         self._start("planner", node + ["ubot5_planner", "planner_node"]
                     + params("ubot5_planner", "planner_node")
-                    + ["-p", "use_sim_time:=true", "-p", "contact_sources:=deflection",
+                    + ["-p", "use_sim_time:=true", "-p", "contact_sources:=deflection,stall",
                        "-p", f"size_x_m:={size}",
                        "-p", f"size_y_m:={size}", "-p", f"resolution_m:={size / s.grid_cells}",
                        "-p", f"origin_x_m:={maze.origin_m[0]}",

@@ -30,9 +30,19 @@ compliance_controller_node:
     # Friction compensation (fractions of the calibrated static friction, stiction_nm).
     friction_compensation_fraction: 0.9   # at rest, in the spring torque's direction
     coulomb_compensation_fraction: 0.6    # moving, in the direction of motion
+    yield_bias_n: 0.0                     # at rest, lean the compensation as if pushed this
+                                          # much along yield_direction [N] (maze bumper: 2)
+    yield_direction: [-1.0, 0.0, 0.0]     # base frame: the way the end-effector gives way
     # Deflection contacts (thesis 6: 2 cm between equilibrium and end-effector).
     deflection_contact_on_m: 0.02
     deflection_contact_off_m: 0.01
     contact_min_interval_s: 0.5
     end_effector_radius_m: 0.04
     position_refresh_s: 0.5        # watchdog hold: resend this often
+    # Gravity on a tilting base (the IMU; the same filter as the force estimator's).
+    gravity_from_tilt: true        # the arms' gravity torques follow the IMU tilt
+    gravity_update_rad: 0.002      # re-evaluate the model's gravity beyond this tilt change [rad]
+    tilt_correction_gain_1_s: 2.0  # tilt filter: accelerometer correction [1/s]
+    tilt_bias_gain_1_s2: 0.5       # tilt filter: gyro-bias learning [1/s^2]
+    wheel_radius_m: 0.10           # the axle's acceleration from the wheel encoders [m]
+    wheel_joints: [left_wheel_joint, right_wheel_joint]  # [] = no acceleration correction

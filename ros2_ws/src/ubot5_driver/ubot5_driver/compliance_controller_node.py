@@ -5,6 +5,8 @@ cycle per joint_states sample (the simulator / robot publishes them at 500 Hz); 
 watchdog holds an arm when the samples stop.
 
 Subscribes  joint_states, motor_currents (sensor_msgs/JointState, sensor QoS),
+            imu (sensor_msgs/Imu, sensor QoS: with `gravity_from_tilt` the arms' gravity
+            torques follow the base's tilt, as the force estimator's do),
             {arm}/equilibrium_target, {arm}/endpoint_target (geometry_msgs/PointStamped,
             base frame)
 Publishes   {arm}/compliance_state (ubot5_interfaces/ComplianceState, every cycle),
@@ -23,7 +25,6 @@ import math
 import re
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -34,8 +35,11 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallb
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import Imu, JointState
+from ubot5_description.joint_torque_gains import GainsFileError, load_configured_gains
+from ubot5_force.imu_gravity_input import ImuGravityInput, declare_imu_gravity_parameters
+from ubot5_force.tilt_estimator import TiltEstimatorError
 from ubot5_interfaces.action import ApplyForceProfile
 from ubot5_interfaces.msg import ComplianceState, ContactEvent
 from ubot5_interfaces.srv import SetControlMode
@@ -51,7 +55,6 @@ from ubot5_driver.arm_compliance import (
     ComplianceError,
 )
 from ubot5_driver.endpoint_controller import EndpointTargetError
-from ubot5_driver.gain_calibration import GainCalibrationError, default_gains_path, load_gains
 from ubot5_driver.virtual_spring import SpringGains
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -129,6 +132,10 @@ class ComplianceControllerNode(Node):
                                  LATEST_SENSOR_QOS, callback_group=sensors)
         self.create_subscription(JointState, "motor_currents", self._on_motor_currents,
                                  LATEST_SENSOR_QOS, callback_group=sensors)
+        self._imu = ImuGravityInput(p)
+        if self._imu.gravity_from_tilt:
+            self.create_subscription(Imu, "imu", self._on_imu, qos_profile_sensor_data,
+                                     callback_group=sensors)
         for arm in self._arms.values():
             arm.state_pub = self.create_publisher(ComplianceState, f"{arm.ns}/compliance_state",
                                                   10)
@@ -223,6 +230,14 @@ class ComplianceControllerNode(Node):
                 "coulomb_compensation_fraction", 0.6,
                 "moving: this fraction of the calibrated static friction, in the motion's "
                 "direction", 0.0, 1.5),
+            "yield_bias_n": d(
+                "yield_bias_n", 0.0,
+                "at rest the friction compensation leans as if the spring pushed this much "
+                "along yield_direction [N] (a bumper: walls ahead meet compensated joints); "
+                "0 = off", 0.0, 20.0),
+            "yield_direction": list(d(
+                "yield_direction", [-1.0, 0.0, 0.0],
+                "unit vector (base frame) along which the end-effector should give way")),
             "deflection_contact_on_m": d("deflection_contact_on_m", 0.02,
                                          "compliant arm: horizontal deflection that signals "
                                          "a contact [m] (thesis 6: 2 cm)", 0.001, 0.5),
@@ -251,6 +266,7 @@ class ComplianceControllerNode(Node):
                                       f"'{p['age_reference']}'")
         if len(p["hold_stiffness_a_per_rad"]) != 4:
             raise ParameterRangeError("hold_stiffness_a_per_rad needs 4 values")
+        p.update(declare_imu_gravity_parameters(d))
         return p
 
     def _config(self, p: dict) -> ComplianceConfig:
@@ -274,26 +290,18 @@ class ComplianceControllerNode(Node):
                 hold_stiffness_a_per_rad=tuple(p["hold_stiffness_a_per_rad"]),
                 friction_compensation_fraction=p["friction_compensation_fraction"],
                 coulomb_compensation_fraction=p["coulomb_compensation_fraction"],
-                end_effector_radius_m=p["end_effector_radius_m"])
+                end_effector_radius_m=p["end_effector_radius_m"],
+                yield_bias_n=p["yield_bias_n"],
+                yield_direction_base=tuple(p["yield_direction"]))
         except ValueError as exc:
             raise ParameterRangeError(str(exc)) from exc
 
     def _load_gains(self, path_text: str):
-        path = Path(path_text) if path_text else default_gains_path()
-        if path is None or not path.exists():
-            self._gains_source = "nothing (no calibration file: gains 1.0)"
-            self.get_logger().warning(f"no calibration file {path}: nominal gains 1.0")
-            return None
-        try:
-            gains = load_gains(path)
-        except GainCalibrationError as exc:
-            if path_text:
-                raise ParameterRangeError(str(exc)) from exc
-            self.get_logger().warning(f"{exc}: nominal gains 1.0")
-            self._gains_source = "nothing (unreadable calibration file: gains 1.0)"
-            return None
-        self._gains_source = str(path)
-        return gains
+        configured = load_configured_gains(path_text)
+        if configured.warning:
+            self.get_logger().warning(configured.warning)
+        self._gains_source = configured.source
+        return configured.gains
 
     def _warn(self, text: str) -> None:
         """Log `text`, throttled per message with its numbers masked (one key per kind)."""
@@ -330,6 +338,20 @@ class ComplianceControllerNode(Node):
         with self._input_lock:
             self._latest_js = msg
         self._try_pair()
+
+    def _on_imu(self, msg: Imu) -> None:
+        with self._input_lock:
+            joints = self._latest_js
+        try:
+            update = self._imu.update(msg, joints)
+        except TiltEstimatorError as exc:
+            self._warn(f"imu sample rejected (gravity kept as it was): {exc}")
+            return
+        if update is None or update.gravity_base_m_s2 is None:
+            return
+        with self._lock:
+            for arm in self._arms.values():
+                arm.controller.set_gravity_base(update.gravity_base_m_s2)
 
     def _try_pair(self) -> None:
         """Run a control cycle on each new joint_states sample with motor currents at most
@@ -609,7 +631,8 @@ class ComplianceControllerNode(Node):
 def main(args=None) -> None:
     run_node("compliance_controller_node", ComplianceControllerNode,
              make_executor=lambda node: MultiThreadedExecutor(num_threads=4),
-             startup_errors=(ParameterRangeError, InvalidParameterTypeException), args=args)
+             startup_errors=(ParameterRangeError, InvalidParameterTypeException,
+                             GainsFileError), args=args)
 
 
 if __name__ == "__main__":

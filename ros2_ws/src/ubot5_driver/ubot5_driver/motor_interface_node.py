@@ -18,7 +18,6 @@ import functools
 import math
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -36,13 +35,13 @@ from rclpy.qos import (
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from ubot5_description.actuators import ActuatorTableError, load_actuator_table
+from ubot5_description.joint_torque_gains import GainsFileError, load_configured_gains
 from ubot5_interfaces.action import ReduceStiction
 from ubot5_interfaces.msg import TareState
 from ubot5_node_support.log_throttle import KeyedThrottle
 from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import declare_described
 
-from ubot5_driver.gain_calibration import GainCalibrationError, default_gains_path, load_gains
 from ubot5_driver.motor_model import MotorModel, MotorModelError
 from ubot5_driver.stiction_routine import StictionRoutine, StictionRoutineError
 from ubot5_driver.tare import Tare, TareError, TareRecorder
@@ -218,21 +217,11 @@ class MotorInterfaceNode(Node):
         return p
 
     def _load_gains(self, path_text: str):
-        path = Path(path_text) if path_text else default_gains_path()
-        if path is None or not path.exists():
-            self._gains_source = "nothing (no calibration file: gains 1.0)"
-            self.get_logger().warning(f"no calibration file {path}: nominal gains 1.0")
-            return None
-        try:
-            gains = load_gains(path)
-        except GainCalibrationError as exc:
-            if path_text:
-                raise
-            self.get_logger().warning(f"{exc}: nominal gains 1.0")
-            self._gains_source = "nothing (unreadable calibration file: gains 1.0)"
-            return None
-        self._gains_source = str(path)
-        return gains
+        configured = load_configured_gains(path_text)
+        if configured.warning:
+            self.get_logger().warning(configured.warning)
+        self._gains_source = configured.source
+        return configured.gains
 
     # Logging ---------------------------------------------------------------------------------
     def _warn(self, text: str) -> None:
@@ -622,7 +611,7 @@ def _floats(values) -> list[float]:
 def main(args=None) -> None:
     run_node("motor_interface_node", MotorInterfaceNode,
              make_executor=lambda node: MultiThreadedExecutor(num_threads=4),
-             startup_errors=(ValueError, ActuatorTableError, GainCalibrationError,
+             startup_errors=(ValueError, ActuatorTableError, GainsFileError,
                              MotorModelError), args=args)
 
 
