@@ -23,7 +23,7 @@ grasp:
     push_ramp_s: 0.5
     push_hold_s: 0.0
     push_settle_s: 0.3
-    push_count: 2                # recorded after the 1st and 2nd (the thesis: 3; 2nd, 3rd)
+    push_count: 3                # recorded after the 2nd and 3rd (as the thesis); 2: 1st, 2nd
     normal_source: chord
     min_chord_m: 0.01
     sphere_radius_m: 0.04
