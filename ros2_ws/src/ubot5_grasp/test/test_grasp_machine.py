@@ -376,7 +376,8 @@ def test_a_slow_take_up_until_the_object_leaves_its_support_then_the_lift_speed(
 
 def test_two_pushes_per_probe_record_the_positions_after_the_first_and_second():
     """push_count 2 (an option of the node's YAML): one stick-slip crossing of the contact per
-    probe instead of the thesis's two; the chord between the positions after the 1st and 2nd push."""
+    probe instead of the thesis's two; the chord between the positions after the 1st and 2nd
+    push."""
     plant = FakeArms(np.array([0.28, 0.02]), rho=0.14, mu=0.5)
     machine = GraspMachine(GraspSettings(hold_s=0.5, push_count=2))
     machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
