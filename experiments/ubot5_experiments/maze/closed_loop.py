@@ -33,14 +33,6 @@ END_EFFECTORS = ("left_end_effector", "right_end_effector")
 # Contact forces are scored as in the compliance issue (5): the true end-effector/wall normal
 # force at every physics step, unfiltered; its 10 ms average is reported beside it.
 FORCE_WINDOW_SAMPLES = int(round(0.01 * PHYSICS_RATE_HZ))
-# The bumper's yield bias (ComplianceConfig.yield_bias_n): at rest the arms' friction
-# compensation leans backward as if pushed by 2 N, so a wall ahead meets joints whose static
-# friction is already mostly compensated. Without it the compensation followed the spring's
-# small residual pull (the arm rests a few mm off its equilibrium), i.e. forward, and a
-# bump had to break the joints' stiction plus that compensation: maze 4's first bump at
-# 0.045 m/s peaked at 11.9 N, with the bias 5.5 N. 2 N exceeds the residual pulls (< 1 N)
-# and stays below the 8 mm x 250 N/m at which the detector reports a bump.
-BUMPER_YIELD_BIAS_N = 2.0
 
 
 @dataclass
@@ -57,8 +49,8 @@ class TrialSettings:
     balance: bool = False  # on two wheels, the balance controller tracking the twist
     navigator: dict = field(default_factory=dict)  # NavigatorConfig fields to change
     posture: dict = field(default_factory=dict)  # joint name -> [rad] over the bumper posture
-    # ComplianceConfig fields to change
-    compliance: dict = field(default_factory=lambda: {"yield_bias_n": BUMPER_YIELD_BIAS_N})
+    # ComplianceConfig fields to change (e.g. {"yield_bias_n": 2.0}: see the README)
+    compliance: dict = field(default_factory=dict)
 
 
 @dataclass

@@ -26,7 +26,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ubot5_experiments.maze.closed_loop import BUMPER_YIELD_BIAS_N
 from ubot5_experiments.node_processes import ROOT, Background
 
 ROS2 = ROOT / "scripts" / "bin" / "ros2"
@@ -139,8 +138,7 @@ class DdsCrossing:
                     + params("ubot5_force", "force_estimator_node"))
         self._start("compliance", node + ["ubot5_driver", "compliance_controller_node"]
                     + params("ubot5_driver", "compliance_controller_node")
-                    + ["-p", "use_sim_time:=true", "-p", "age_reference:=clock",
-                       "-p", f"yield_bias_n:={BUMPER_YIELD_BIAS_N}"])
+                    + ["-p", "use_sim_time:=true", "-p", "age_reference:=clock"])
         self._start("planner", node + ["ubot5_planner", "planner_node"]
                     + params("ubot5_planner", "planner_node")
                     + ["-p", "use_sim_time:=true", "-p", "contact_sources:=deflection,stall",

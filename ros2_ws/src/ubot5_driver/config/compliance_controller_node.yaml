@@ -31,7 +31,7 @@ compliance_controller_node:
     friction_compensation_fraction: 0.9   # at rest, in the spring torque's direction
     coulomb_compensation_fraction: 0.6    # moving, in the direction of motion
     yield_bias_n: 0.0                     # at rest, lean the compensation as if pushed this
-                                          # much along yield_direction [N] (maze bumper: 2)
+                                          # much along yield_direction [N] (README)
     yield_direction: [-1.0, 0.0, 0.0]     # base frame: the way the end-effector gives way
     # Deflection contacts (thesis 6: 2 cm between equilibrium and end-effector).
     deflection_contact_on_m: 0.02
