@@ -9,7 +9,7 @@ when the bucket is where the goal says (the drawn offsets move it up to 3 cm eit
 the stand experiment's geometry leaves 3 cm, less than the base's drift while probing.
 
 What the robot's software does in addition to the stand-mode grasp, from its own sensors:
-- the base's tilt from the IMU (ubot5_force `TiltEstimator`, wheel-encoder acceleration
+- the base's tilt from the IMU (ubot5_force `ImuGravity`, wheel-encoder acceleration
   removed) gives gravity in base axes to the force estimator and the compliance controllers
   (`gravity_from_tilt`), and the goal's object centre (given level, as an operator would)
   in the tilting base frame;
@@ -183,31 +183,22 @@ class _TiltedSoftware(_Software):
 
     def __init__(self, sim, compliance_config, gains, estimator_gains, wheel_radius_m,
                  gravity_from_tilt: bool):
+        from ubot5_force.imu_gravity import ImuGravity
         from ubot5_force.tilt_estimator import TiltEstimator
 
         super().__init__(sim, compliance_config, gains, estimator_gains)
-        self.tilt = TiltEstimator(wheel_radius_m=wheel_radius_m)
+        self.imu_gravity = ImuGravity(TiltEstimator(wheel_radius_m=wheel_radius_m),
+                                      GRAVITY_UPDATE_RAD)
         self.gravity_from_tilt = gravity_from_tilt
-        self._gravity_tilt = (0.0, 0.0)
-        self._imu_stamp = None
-        self._wheels = [sim.joint_names.index(n) for n in ("left_wheel_joint",
-                                                           "right_wheel_joint")]
 
     def sense_tilt(self, t_s: float, imu, wheel_rates) -> None:
-        from ubot5_force.gravity_frame import gravity_in_base_m_s2
-
-        dt = None if self._imu_stamp is None else t_s - self._imu_stamp
-        self._imu_stamp = t_s
-        e = self.tilt.update(imu.angular_velocity_rad_s, imu.linear_acceleration_m_s2, dt,
-                             mean_wheel_rate_rad_s=float(np.mean(wheel_rates)))
-        if self.gravity_from_tilt and max(abs(e.roll_rad - self._gravity_tilt[0]),
-                                          abs(e.pitch_rad - self._gravity_tilt[1])
-                                          ) > GRAVITY_UPDATE_RAD:
-            g = gravity_in_base_m_s2(e.roll_rad, e.pitch_rad)
-            self.estimator.set_gravity_base(g)
+        update = self.imu_gravity.update(t_s, imu.angular_velocity_rad_s,
+                                         imu.linear_acceleration_m_s2,
+                                         mean_wheel_rate_rad_s=float(np.mean(wheel_rates)))
+        if self.gravity_from_tilt and update is not None and update.gravity_base_m_s2 is not None:
+            self.estimator.set_gravity_base(update.gravity_base_m_s2)
             for ctl in self.controllers.values():
-                ctl.set_gravity_base(g)
-            self._gravity_tilt = (e.roll_rad, e.pitch_rad)
+                ctl.set_gravity_base(update.gravity_base_m_s2)
 
     def level_frame(self, on: bool) -> None:
         """On: from now on the grasp machine's points and vectors are in the base frame as it
@@ -274,7 +265,7 @@ class _TiltedSoftware(_Software):
     def rotation_stabilized(self) -> np.ndarray:
         from ubot5_force.gravity_frame import rotation_stabilized_from_base
 
-        e = self.tilt.estimate
+        e = self.imu_gravity.estimator.estimate
         return rotation_stabilized_from_base(e.roll_rad, e.pitch_rad)
 
     def load(self, source: str = "spring") -> tuple[float, float]:

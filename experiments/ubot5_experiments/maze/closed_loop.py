@@ -170,7 +170,7 @@ class TruthRecorder:
 
 
 def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -> TrialResult:
-    from ubot5_description.joint_torque_gains import default_gains_path, load_gains
+    from ubot5_description.joint_torque_gains import load_configured_gains
     from ubot5_driver.arm_compliance import ArmComplianceController, ComplianceConfig
     from ubot5_force.contact_detector import ContactDetector
     from ubot5_planner.navigator import Navigator, NavigatorConfig, PlannerGuide
@@ -197,8 +197,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
     chunk = int(round(PHYSICS_RATE_HZ / SAMPLE_RATE_HZ))
     try:
         sim.spawn_walls(list(maze.segments), maze.thickness_m, maze.height_m)
-        gains_path = default_gains_path()
-        gains = load_gains(gains_path) if gains_path and gains_path.is_file() else None
+        gains = load_configured_gains("").gains  # as the nodes: installed, else nominal
         arms = {arm: ArmComplianceController(arm, ComplianceConfig(**settings.compliance),
                                              gains=gains)
                 for arm in ("left", "right")}

@@ -263,7 +263,7 @@ class Navigator:
             elif self._blocked_ahead(now_s, x, y):
                 self.on_contact([STALL_CONTACT_AHEAD_M, 0.0, 0.0], [-1.0, 0.0, 0.0], (x, y, yaw),
                                 "body")
-                self.stall_contact = self._contacts[-1] if self._contacts else None
+                self.stall_contact = self._contacts[-1]
                 self.message = "blocked ahead where no end-effector felt it"
             else:
                 target_v, target_w = self._follow(now_s, x, y, yaw)

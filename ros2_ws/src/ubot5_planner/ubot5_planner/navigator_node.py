@@ -38,6 +38,7 @@ from ubot5_node_support.log_throttle import KeyedThrottle
 from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import ParameterRangeError, declare_described
 
+from ubot5_planner.contact_sources import ContactSources
 from ubot5_planner.navigator import Navigator, NavigatorConfig, NavigatorError
 from ubot5_planner.streamline_guide import PathGuide
 
@@ -74,6 +75,7 @@ class NavigatorNode(Node):
         super().__init__("navigator_node")
         p = self._declare_parameters()
         self._p = p
+        self._contact_sources = ContactSources(p["contact_sources"])
         try:
             config = NavigatorConfig(
                 cruise_speed_m_s=p["cruise_speed_m_s"], turn_gain_per_s=p["turn_gain_per_s"],
@@ -240,8 +242,7 @@ class NavigatorNode(Node):
     def _on_contact(self, msg: ContactEvent) -> None:
         if self._pose is None or not self._running:
             return
-        wanted = {s.strip() for s in self._p["contact_sources"].split(",") if s.strip()}
-        if msg.source == STALL_SOURCE or (wanted and msg.source not in wanted):
+        if msg.source == STALL_SOURCE or not self._contact_sources.takes(msg.source):
             return
         point = [msg.contact_point.x, msg.contact_point.y, msg.contact_point.z]
         normal = [msg.contact_normal.x, msg.contact_normal.y, msg.contact_normal.z]

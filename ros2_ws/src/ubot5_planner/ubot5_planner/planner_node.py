@@ -40,6 +40,7 @@ from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import ParameterRangeError, declare_described
 
 from ubot5_planner.bump_obstacles import BumpError, EllipseSizing
+from ubot5_planner.contact_sources import ContactSources
 from ubot5_planner.harmonic_solver import SolverError
 from ubot5_planner.occupancy_grid import GridError, GridGeometry
 from ubot5_planner.planner import HarmonicPlanner
@@ -55,12 +56,6 @@ class ParameterValueError(ValueError):
     """A parameter out of its documented domain."""
 
 
-def _source_taken(source: str, sources: str) -> bool:
-    """Whether a ContactEvent source is in the comma-separated list (empty: all)."""
-    wanted = {s.strip() for s in sources.split(",") if s.strip()}
-    return not wanted or source in wanted
-
-
 def _yaw(q) -> float:
     return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
 
@@ -74,6 +69,7 @@ class PlannerNode(Node):
         super().__init__("planner_node")
         p = self._declare_parameters()
         self._p = p
+        self._contact_sources = ContactSources(p["contact_sources"])
         try:
             geometry = GridGeometry(p["size_x_m"], p["size_y_m"], p["resolution_m"],
                                     p["origin_x_m"], p["origin_y_m"])
@@ -176,7 +172,7 @@ class PlannerNode(Node):
         return self._poses[j][1]
 
     def _on_contact(self, msg: ContactEvent) -> None:
-        if not _source_taken(msg.source, self._p["contact_sources"]):
+        if not self._contact_sources.takes(msg.source):
             return
         if msg.header.frame_id and msg.header.frame_id != self._p["base_frame_id"]:
             self._warn("contact frame", f"contact in frame '{msg.header.frame_id}', expected "
