@@ -16,7 +16,9 @@ peak contact force <= 10 N. `--jobs` up to 2 (processes); maze seeds are
 1000 * seed + trial.
 
 `--balance`: the same mazes with the robot balancing on its two wheels (the balance
-controller core tracks the navigator's twist; issue 8); adds `falls` (a fall ends the trial).
+controller core tracks the navigator's twist; issue 8); adds `falls` (a fall ends the trial)
+and `leaning_on_a_wall` (trials ended because the controller reported the robot leaning on
+a wall for 10 s: it cannot get up by itself).
 Pass `--json results/maze_balance.json --plots results/maze_balance` to keep the drive-mode
 results.
 """
@@ -148,6 +150,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "time_limit_s": time_limit, "maze_seeds": seeds, "per_trial": results,
         "mode": "balance" if balance else "drive",
         "falls": int(sum(r["falls"] for r in results)),
+        "leaning_on_a_wall": sum(r["state"] == "leaning on a wall" for r in results),
     }
     rows = [(r["seed"], "yes" if r["success"] else r["state"], f"{r['time_s']:.0f}",
              f"{r['path_ratio']:.2f}", r["bumps"], r["body_collisions"],
@@ -157,7 +160,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
              f"{metrics['median_path_ratio']:.2f} (<= 2.0), body collisions "
              f"{metrics['body_collisions']} (0), mean peak contact force "
              f"{metrics['mean_peak_contact_force_n']:.1f} N (<= 10 N)"
-             + (f", falls {metrics['falls']} (0)" if balance else "")]
+             + (f", falls {metrics['falls']} (0), ended leaning on a wall "
+                f"{metrics['leaning_on_a_wall']}" if balance else "")]
     artifacts = [plots / f"maze_{s}.png" for s in seeds] + ([plots / gifs[0].split("/")[-1]]
                                                             if gifs else [])
     return ExperimentResult(metrics=metrics,

@@ -29,6 +29,7 @@ import yaml
 
 PHYSICS_RATE_HZ = 1000.0  # the simulator's lowest rate: 20+ mazes must fit on 2 cores
 SAMPLE_RATE_HZ = 500.0
+LEANING_END_S = 10.0  # balance mode: reported leaning on an obstacle this long ends a trial
 END_EFFECTORS = ("left_end_effector", "right_end_effector")
 # Contact forces are scored as in the compliance issue (5): the true end-effector/wall normal
 # force at every physics step, unfiltered; its 10 ms average is reported beside it.
@@ -285,7 +286,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                           guide.path_m.copy(), truth.path[-1]))
         return TrialResult(
             seed=seed, success=bool(success) and not base.fallen,
-            state="fallen" if base.fallen else navigator.state, falls=int(base.fallen),
+            state=("fallen" if base.fallen else "leaning on a wall" if base.leaning
+                   else navigator.state), falls=int(base.fallen),
             time_s=sim.time_s - t0, driven_m=driven, shortest_m=shortest_path_m(maze),
             bumps=navigator.stats.bumps, body_collisions=truth.collision_events,
             body_collision_links=sorted(truth.collision_links),
@@ -306,6 +308,7 @@ class _DriveBase:
     """Drive mode: the twist goes to the wheel velocity servos."""
 
     fallen = False
+    leaning = False
 
     def __init__(self, sim):
         self.sim = sim
@@ -325,12 +328,16 @@ class _DriveBase:
 
 class _BalancingBase:
     """Balance mode: the balance controller tracks the twist; one sample = one control
-    period. False from `step` once the robot fell (declared by the controller or true)."""
+    period. False from `step` once the robot fell (declared by the controller or true) or
+    has leant on an obstacle for `LEANING_END_S` (the controller's report: it cannot get up
+    by itself, so the trial ends there instead of at the time limit)."""
 
     def __init__(self, robot):
         self.robot = robot
         self.sim = robot.sim
         self.fallen = False
+        self.leaning = False
+        self._leaning_periods = 0
 
     def settle(self, seconds: float) -> None:
         self.fallen = not self.robot.run(seconds)
@@ -341,4 +348,6 @@ class _BalancingBase:
     def step(self, physics_steps: int, each_physics_step) -> bool:
         out = self.robot.period(each_physics_step)
         self.fallen = self.fallen or out.fallen or self.robot.truly_fallen()
-        return not self.fallen
+        self._leaning_periods = self._leaning_periods + 1 if out.leaning else 0
+        self.leaning = self._leaning_periods * self.robot.controller.dt_s >= LEANING_END_S
+        return not (self.fallen or self.leaning)

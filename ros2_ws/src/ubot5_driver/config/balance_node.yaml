@@ -35,6 +35,9 @@ balance_node:
     blend_velocity_rad_s: 0.5
     fall_pitch_rad: 0.5
     fall_time_s: 0.05
+    leaning_pitch_rad: 0.1        # leaning on an obstacle: this far from the equilibrium,
+    leaning_speed_m_s: 0.05       # the axle still, the wheels at the current limit,
+    leaning_time_s: 2.0           # for this long: reported (state "leaning")
     # pitch estimator (complementary filter with gyro-bias learning)
     estimator_correction_gain_1_s: 2.0
     estimator_bias_gain_1_s2: 0.5

@@ -340,3 +340,38 @@ def test_retune_keeps_the_state_and_re_derives_the_gains(model):
     assert (ctl._integral_m_s, ctl._x_ref) == (integral, x_ref)
     with pytest.raises(BalanceControllerError):
         ctl.retune(BalanceConfig(rate_hz=250.0))
+
+
+class _LeaningOnAWall(_Pendulum):
+    """The body lying back on a wall with a wheel against the wall's foot (as after reversing
+    into it): neither the lean nor the axle moves, whatever the wheels do."""
+
+    def __init__(self, params, lean_rad):
+        super().__init__(params, params.equilibrium_pitch_rad + lean_rad)
+
+    def advance(self, torque_nm, dt_s, push_n=0.0, push_height_m=0.3):
+        self.accel_x = 0.0
+
+
+def test_leaning_on_a_wall_with_the_wheels_at_the_limit_is_reported(model):
+    config = BalanceConfig()
+    controller = BalanceController(model, K_NM_PER_A, ETA, config)
+    p = controller.gains.params
+    plant = _LeaningOnAWall(p, -math.radians(8.0))  # lying back on it, as after reversing
+    controller.estimator.pitch_rad = plant.pitch
+    log = _run(controller, plant, 4.0)
+    leaning_since = next(t for t, _, _, out in log if out.leaning)
+    assert config.leaning_time_s <= leaning_since < config.leaning_time_s + 0.5
+    last = log[-1][3]
+    assert last.leaning and last.saturated and not last.fallen
+    assert np.all(np.abs(last.currents_a) > 0.5 * config.max_wheel_current_a)  # still holding
+
+
+def test_a_saturating_recovery_is_not_leaning(model):
+    controller = BalanceController(model, K_NM_PER_A, ETA)
+    p = controller.gains.params
+    plant = _Pendulum(p, p.equilibrium_pitch_rad + math.radians(8))  # saturates, then moves
+    controller.estimator.pitch_rad = plant.pitch
+    log = _run(controller, plant, 6.0)
+    assert any(out.saturated for *_, out in log)
+    assert not any(out.leaning or out.fallen for *_, out in log)

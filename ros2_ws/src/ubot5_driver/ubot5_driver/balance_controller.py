@@ -33,7 +33,13 @@ Per control period (500 Hz by default):
      object that still stands on a support the robot is tethered to it and an integral
      would wind up against the tether (and throw the robot when the object lifts off);
   5. fall detection: beyond `fall_pitch_rad` from the equilibrium for `fall_time_s` the
-     controller declares a fall and commands 0 A until `reset()`.
+     controller declares a fall and commands 0 A until `reset()`. Leaning on something
+     (more than `leaning_pitch_rad` from the equilibrium, the wheels at the current limit
+     and the axle still, below `leaning_speed_m_s`, for `leaning_time_s`: e.g. a robot that
+     reversed into a wall and lies back on it; 2.4 N m of wheel torque cannot lift the body
+     off) is reported as `leaning` in the output; the controller keeps going, since the
+     saturated wheels are what keeps the robot from sliding down the wall (with the motors
+     stopped it falls).
 
 ROS-free; SI units. Wheel arrays are (left, right).
 """
@@ -87,6 +93,9 @@ class BalanceConfig:
     # Falls.
     fall_pitch_rad: float = 0.5
     fall_time_s: float = 0.05
+    leaning_pitch_rad: float = 0.1  # leaning on something: this far from the equilibrium ...
+    leaning_speed_m_s: float = 0.05  # ... the axle slower than this, the wheels saturated ...
+    leaning_time_s: float = 2.0  # ... for this long
     # Pitch estimator.
     estimator_correction_gain_1_s: float = 2.0
     estimator_bias_gain_1_s2: float = 0.5
@@ -123,6 +132,7 @@ class BalanceOutput:
     position_error_m: float  # x - x_ref
     fallen: bool
     saturated: bool
+    leaning: bool = False  # on an obstacle (see the module's docstring, 5.)
 
 
 @dataclass
@@ -313,6 +323,7 @@ class BalanceController:
         self.estimator.reset()
         self.fallen = False
         self._beyond_s = 0.0
+        self._leaning_s = 0.0
         self._x_ref = None
         self._yaw_ref = None
         self._speed_ref = 0.0
@@ -393,6 +404,9 @@ class BalanceController:
 
         lean = pitch - p.equilibrium_pitch_rad
         self._beyond_s = self._beyond_s + dt if abs(lean) > c.fall_pitch_rad else 0.0
+        leaning = (self._was_saturated and abs(lean) > c.leaning_pitch_rad
+                   and abs(speed) < c.leaning_speed_m_s)
+        self._leaning_s = self._leaning_s + dt if leaning else 0.0
         if self._beyond_s >= c.fall_time_s:
             self.fallen = True
         if self.fallen:
@@ -445,7 +459,8 @@ class BalanceController:
         self._was_saturated = saturated
         return BalanceOutput(currents, torques, pitch, pitch_rate, p.equilibrium_pitch_rad,
                              estimate.gyro_bias_rad_s, speed, turn_rate, self._speed_ref,
-                             self._turn_ref, x - self._x_ref, False, saturated)
+                             self._turn_ref, x - self._x_ref, False, saturated,
+                             self._leaning_s >= c.leaning_time_s)
 
     def _current_for(self, torques_nm: np.ndarray, wheel_rates: np.ndarray) -> np.ndarray:
         """Currents [A] for wheel torques: eq. 2.1 where the motor drives, 2.2 where it is

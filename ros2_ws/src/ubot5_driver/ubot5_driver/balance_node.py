@@ -19,9 +19,12 @@ Services:
   balance/reset            std_srvs/Trigger: re-arm after a fall (put the robot upright first)
 
 On a fall (pitch beyond `fall_pitch_rad` from the equilibrium) the node logs an error, keeps
-commanding 0 A and reports state "fallen" until reset. Bad input (NaN, missing wheels, stale
-joint states) gives a throttled warning and no command for that period; the simulator's and
-robot's servos fall back to holding when commands stop.
+commanding 0 A and reports state "fallen" until reset. Leaning on an obstacle (beyond
+`leaning_pitch_rad` with the wheels at the current limit and the axle still for
+`leaning_time_s`) is reported as state "leaning" with a throttled warning; the controller
+keeps its wheels on (stopped, the robot would slide down what it leans on). Bad input (NaN,
+missing wheels, stale joint states) gives a throttled warning and no command for that period;
+the simulator's and robot's servos fall back to holding when commands stop.
 """
 
 from __future__ import annotations
@@ -77,6 +80,11 @@ CONFIG_DESCRIPTIONS = {
     "blend_velocity_rad_s": "driving/back-driven motor model blend band [rad/s]",
     "fall_pitch_rad": "a fall: pitch this far from the equilibrium [rad] ...",
     "fall_time_s": "... for this long [s]",
+    "leaning_pitch_rad": "leaning on an obstacle (reported): this far from the "
+                         "equilibrium [rad] ...",
+    "leaning_speed_m_s": "... the axle slower than this, the wheels at the current limit "
+                         "[m/s] ...",
+    "leaning_time_s": "... for this long [s]",
     "estimator_correction_gain_1_s": "pitch filter: accelerometer correction gain [1/s]",
     "estimator_bias_gain_1_s2": "pitch filter: gyro bias learning gain [1/s^2]",
     "posture_tolerance_rad": "re-derive the model and gains when a joint moved this far [rad]",
@@ -254,6 +262,9 @@ class BalanceNode(Node):
                 f"fall detected: pitch {np.degrees(out.pitch_rad):.1f} deg (equilibrium "
                 f"{np.degrees(out.equilibrium_pitch_rad):.1f}); wheel motors stopped until "
                 "balance/reset")
+        if out.leaning:
+            self._warn("leaning on an obstacle: wheels at the current limit and the axle still "
+                       "(see balance/state for the pitch); put the robot upright")
         self._current_msg.header.stamp = msg.header.stamp
         self._current_msg.effort = out.currents_a.tolist()
         self._current_pub.publish(self._current_msg)
@@ -267,7 +278,7 @@ class BalanceNode(Node):
         state = BalanceState()
         state.header.stamp = stamp
         state.header.frame_id = "base_link"
-        state.state = "fallen" if out.fallen else "balancing"
+        state.state = "fallen" if out.fallen else "leaning" if out.leaning else "balancing"
         state.pitch_rad = out.pitch_rad
         state.pitch_rate_rad_s = out.pitch_rate_rad_s
         state.equilibrium_pitch_rad = out.equilibrium_pitch_rad

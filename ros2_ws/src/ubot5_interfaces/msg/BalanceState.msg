@@ -1,6 +1,7 @@
 # The balance controller's state (ubot5_driver balance_node), published at `state_rate_hz`.
 std_msgs/Header header
-# "waiting" (no sensor data yet), "balancing", "fallen" (motors stopped) or "disabled".
+# "waiting" (no sensor data yet), "balancing", "leaning" (on an obstacle: wheels at the current
+# limit, the axle still), "fallen" (motors stopped) or "disabled".
 string state
 # Estimated body pitch [rad] (positive leaning forward, REP 103) and its rate [rad/s].
 float64 pitch_rad
