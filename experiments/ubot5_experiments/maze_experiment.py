@@ -46,7 +46,7 @@ def _trial(args):
     import sys
 
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    maze_seed, time_limit_s, plots_dir, animate, balance = args
+    maze_seed, time_limit_s, plots_dir, animate, balance, navigator, compliance = args
     from pathlib import Path
 
     from ubot5_planner.occupancy_grid import GridGeometry
@@ -55,7 +55,8 @@ def _trial(args):
     from ubot5_experiments.maze.closed_loop import TrialSettings, run_trial
     from ubot5_experiments.maze.pictures import trial_animation, trial_figure
 
-    settings = TrialSettings(time_limit_s=time_limit_s, balance=balance)
+    settings = TrialSettings(time_limit_s=time_limit_s, balance=balance, navigator=navigator,
+                             compliance=compliance)
 
     def report(now, state, bumps):
         print(f"  maze {maze_seed}: t = {now:.0f} s, {state}, {bumps} bumps", file=sys.stderr,
@@ -91,22 +92,53 @@ def _extra_args(extra):
     parser = argparse.ArgumentParser(prog="scripts/experiment maze", add_help=False)
     parser.add_argument("--balance", action="store_true",
                         help="balancing on two wheels instead of drive mode (issue 8)")
+    parser.add_argument("--mazes", default="",
+                        help="comma-separated trial indices k to run (seeds 1000 * seed + k); "
+                             "default: 0 .. trials - 1")
+    parser.add_argument("--navigator", action="append", default=[], metavar="FIELD=VALUE",
+                        help="a NavigatorConfig field to change (repeatable; for A/B runs)")
+    parser.add_argument("--compliance", action="append", default=[], metavar="FIELD=VALUE",
+                        help="a ComplianceConfig field to change (repeatable; for A/B runs)")
     args, unknown = parser.parse_known_args(list(extra))
     if unknown:
         raise SystemExit(f"maze: unknown options {unknown}")
+    try:
+        args.mazes = [int(k) for k in args.mazes.split(",") if k.strip()]
+        args.navigator = _overrides(args.navigator)
+        args.compliance = _overrides(args.compliance)
+    except ValueError as exc:
+        raise SystemExit(f"maze: {exc}") from exc
+    if any(k < 0 for k in args.mazes):
+        raise SystemExit("maze: --mazes takes indices >= 0")
     return args
 
 
+def _overrides(items) -> dict:
+    """FIELD=VALUE strings to a dict of numbers (a VALUE of commas: a tuple)."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise ValueError(f"expected FIELD=VALUE, got {item!r}")
+        numbers = tuple(float(v) for v in value.split(","))
+        out[name.strip()] = numbers if len(numbers) > 1 else numbers[0]
+    return out
+
+
 def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
-    balance = _extra_args(options.extra).balance
+    extra = _extra_args(options.extra)
+    balance = extra.balance
     trials = options.trials or (QUICK_TRIALS if options.quick else DEFAULT_TRIALS)
+    indices = extra.mazes or list(range(trials))
+    trials = len(indices)
     jobs = max(1, min(options.jobs, 2))
     if options.jobs > 2:
         progress.log("maze: --jobs capped at 2 (shared 2-core machine)")
     time_limit = QUICK_TIME_LIMIT_S if options.quick else TIME_LIMIT_S
-    seeds = [1000 * options.seed + k for k in range(trials)]
+    seeds = [1000 * options.seed + k for k in indices]
     plots = options.plots_dir
-    tasks = [(s, time_limit, str(plots), k == 0, balance) for k, s in enumerate(seeds)]
+    tasks = [(s, time_limit, str(plots), k == 0, balance, extra.navigator, extra.compliance)
+             for k, s in enumerate(seeds)]
     progress.log(f"maze: {trials} mazes, {'balancing' if balance else 'drive mode'}")
     results = []
     plots.mkdir(parents=True, exist_ok=True)
@@ -148,6 +180,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "time_limit_s": time_limit, "maze_seeds": seeds, "per_trial": results,
         "mode": "balance" if balance else "drive",
         "falls": int(sum(r["falls"] for r in results)),
+        "navigator_overrides": extra.navigator, "compliance_overrides": extra.compliance,
     }
     rows = [(r["seed"], "yes" if r["success"] else r["state"], f"{r['time_s']:.0f}",
              f"{r['path_ratio']:.2f}", r["bumps"], r["body_collisions"],

@@ -40,7 +40,9 @@ class TrialSettings:
     time_limit_s: float = 300.0
     navigator_rate_hz: float = 50.0
     control_rate_hz: float = 250.0  # compliance controllers and contact detection
-    contact_on_threshold_n: float = 2.0
+    # 5 N (2 cm of the 250 N/m spring, as the node graph's deflection contacts): the
+    # arm sweep's own lag (joint friction while the equilibrium moves) reaches ~3 N
+    contact_on_threshold_n: float = 5.0
     contact_off_threshold_n: float = 1.0
     contact_min_interval_s: float = 0.3
     settle_s: float = 1.5
@@ -51,6 +53,10 @@ class TrialSettings:
     posture: dict = field(default_factory=dict)  # joint name -> [rad] over the bumper posture
     # ComplianceConfig fields to change (e.g. {"yield_bias_n": 2.0}: see the README)
     compliance: dict = field(default_factory=dict)
+    # ArmSweepConfig fields to change ({"period_s": 0.0}: no sweep); the sweep's equilibrium
+    # moves at `sweep_equilibrium_speed_m_s` toward each new target
+    sweep: dict = field(default_factory=dict)
+    sweep_equilibrium_speed_m_s: float = 0.15
 
 
 @dataclass
@@ -173,6 +179,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
     from ubot5_description.joint_torque_gains import load_configured_gains
     from ubot5_driver.arm_compliance import ArmComplianceController, ComplianceConfig
     from ubot5_force.contact_detector import ContactDetector
+    from ubot5_planner.arm_sweep import ArmSweep, ArmSweepConfig
     from ubot5_planner.navigator import Navigator, NavigatorConfig, PlannerGuide
     from ubot5_planner.occupancy_grid import GridGeometry
     from ubot5_planner.planner import HarmonicPlanner
@@ -207,6 +214,9 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         base.settle(settings.settle_s)
         for ctl in arms.values():
             ctl.set_mode("compliant")
+        sweep = None  # built at the first control cycle, from the equilibria at mode entry
+        sweep_config = ArmSweepConfig(**settings.sweep)
+        sweep_targets = {}
         detector = ContactDetector(settings.contact_on_threshold_n,
                                    settings.contact_off_threshold_n,
                                    settings.contact_min_interval_s)
@@ -258,6 +268,16 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             if k % nav_every == 0:
                 out = navigator.update(now, pose())
                 base.command_twist(out.linear_m_s, out.angular_rad_s)
+                if sweep is None and all(c.equilibrium_m is not None for c in arms.values()):
+                    sweep = ArmSweep({arm: c.equilibrium_m for arm, c in arms.items()},
+                                     sweep_config)
+                if sweep is not None and sweep_config.enabled:
+                    for arm, target in sweep.targets(now, out.exploring).items():
+                        if arm not in sweep_targets or not np.array_equal(
+                                target, sweep_targets[arm]):
+                            arms[arm].set_equilibrium_target(
+                                target, settings.sweep_equilibrium_speed_m_s)
+                            sweep_targets[arm] = target
                 if navigator.state in ("arrived", "no_path", "stopped", "error"):
                     break
                 if now >= next_snapshot:

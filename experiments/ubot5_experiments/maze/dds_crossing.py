@@ -47,6 +47,9 @@ class CrossingSettings:
     wall_timeout_s: float = 1800.0
     grid_cells: int = 75
     cruise_speed_m_s: float | None = None  # None: the navigator's default
+    # the compliance node's equilibrium speed: the navigator's arm sweep peaks at 0.11 m/s
+    # (the in-process experiment's TrialSettings.sweep_equilibrium_speed_m_s)
+    equilibrium_speed_m_s: float = 0.15
     progress_period_wall_s: float = 5.0
     log_dir: Path = ROOT / "results" / "demo_logs"
 
@@ -138,7 +141,9 @@ class DdsCrossing:
                     + params("ubot5_force", "force_estimator_node"))
         self._start("compliance", node + ["ubot5_driver", "compliance_controller_node"]
                     + params("ubot5_driver", "compliance_controller_node")
-                    + ["-p", "use_sim_time:=true", "-p", "age_reference:=clock"])
+                    + ["-p", "use_sim_time:=true", "-p", "age_reference:=clock",
+                       # the navigator's arm sweep (as the in-process experiment's)
+                       "-p", f"equilibrium_speed_m_s:={s.equilibrium_speed_m_s}"])
         self._start("planner", node + ["ubot5_planner", "planner_node"]
                     + params("ubot5_planner", "planner_node")
                     + ["-p", "use_sim_time:=true", "-p", "contact_sources:=deflection,stall",

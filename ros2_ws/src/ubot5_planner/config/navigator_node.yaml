@@ -16,9 +16,10 @@ navigator_node:
     backup_distance_m: 0.15       # reverse this far after a bump [m]
     backup_speed_m_s: 0.1
     backup_turn_gain_per_s: 1.5   # turn to face downhill while reversing (0: straight) [1/s]
+    backup_max_turn_rate_rad_s: 0.3  # ... at most this fast; turn in place where it turned [rad/s]
     turn_clearance_m: 0.34        # ... and on until walls felt are this far (turn sweep) [m]
     max_backup_distance_m: 0.35   # ... but never further [m]
-    drive_stall_s: 3.0            # driving that gains < 1 cm in this long is a bump (stall) [s]
+    drive_stall_s: 1.5            # driving that gains < 1 cm in this long is a bump (stall) [s]
     base_frame_id: base_link      # frame of the stall contact events it sends
     backup_stall_s: 2.0           # ... and stop when blocked behind (< 1 cm in this long) [s]
     approach_speed_m_s: 0.2       # speed near walls felt before (= cruise: no slow-down) [m/s]
@@ -29,4 +30,7 @@ navigator_node:
     use_compliance: true          # compliance_controller_node's {arm}/set_control_mode
     bumper_posture_file: ""       # empty: ubot5_force's config/bumper_posture.yaml
     service_timeout_s: 2.0
+    sweep_period_s: 4.0           # arms sweep sideways across the body front while exploring [s]
+    sweep_inner_y_m: 0.04         # ... end-effector centre from the centre line, innermost [m]
+    sweep_outer_y_m: 0.19         # ... outermost [m] (0 period: no sweep)
     contact_sources: ""          # ContactEvent sources taken as bumps, comma-separated ("": all)

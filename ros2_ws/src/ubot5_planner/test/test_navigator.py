@@ -303,3 +303,35 @@ def test_reversing_straight_when_the_backup_turn_gain_is_zero():
     outputs, _ = _run(nav, robot, 10.0, until=lambda: nav.state in ("driving", "turning"))
     backing = [o for o in outputs if o.state == "backing_up"]
     assert backing and all(abs(o.angular_rad_s) < 1e-9 for o in backing)
+
+
+def test_reversing_round_a_corner_turns_in_place_not_while_reversing_fast():
+    planner = HarmonicPlanner()
+    planner.set_goals([(2.0, 0.0)])
+    planner.set_start(-1.5, 0.0)
+    config = NavigatorConfig(**ONE_SPEED, backup_distance_m=0.15, turn_clearance_m=1.0,
+                             max_backup_distance_m=0.8)
+    nav = Navigator(PlannerGuide(planner), config)
+    # an L with a turn in place at its corner, then the bump
+    corner = [(-0.6, -0.6 + 0.025 * k, math.pi / 2) for k in range(25)]
+    along = [(-0.6 + 0.025 * k, 0.0, 0.0) for k in range(17)]
+    nav.start(-4.2, corner[0])
+    for k, pose in enumerate(corner + along):
+        nav.update(-4.2 + 0.1 * k, pose)
+    robot = Kinematic(*along[-1])
+    assert nav.on_contact([0.19, 0.0, 0.3], [-1.0, 0.0, 0.0], list(robot.pose), "left")
+    outputs, _ = _run(nav, robot, 30.0, until=lambda: nav.state in ("driving", "turning"))
+    backing = [o for o in outputs if o.state == "backing_up"]
+    # reversing at (nearly) full speed, not in a ramp between reversing and turning in place
+    reversing = [o for o in backing if o.linear_m_s < -0.9 * config.backup_speed_m_s]
+    assert reversing and max(abs(o.angular_rad_s) for o in reversing) <= (
+        config.backup_max_turn_rate_rad_s + 0.05)
+    in_place = [o for o in backing if abs(o.linear_m_s) < 1e-6
+                and abs(o.angular_rad_s) == pytest.approx(config.turn_in_place_rate_rad_s)]
+    assert in_place  # it stopped and turned at the corner
+    assert robot.pose[1] < -0.1  # and reversed down the first leg after it
+
+
+def test_backup_turn_rate_limit_is_validated():
+    with pytest.raises(NavigatorError):
+        NavigatorConfig(backup_max_turn_rate_rad_s=-0.1)

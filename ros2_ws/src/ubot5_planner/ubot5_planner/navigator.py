@@ -76,13 +76,16 @@ class NavigatorConfig:
     backup_distance_m: float = 0.15
     backup_speed_m_s: float = 0.1
     backup_turn_gain_per_s: float = 1.5  # steer back along the path driven; 0: straight
+    # ... turning at most this fast while reversing (the arms and rear corners sweep); where
+    # the path driven turns by more than turn_in_place_rad it stops and turns in place
+    backup_max_turn_rate_rad_s: float = 0.3
     stop_settle_s: float = 0.4
     stopped_speed_m_s: float = 0.02
     max_contacts_per_bump: int = 4
     turn_clearance_m: float = 0.34  # end-effector sweep 0.28 m + margin
     max_backup_distance_m: float = 0.35
     backup_stall_s: float = 2.0  # reversing that gains < 1 cm in this long ends (blocked behind)
-    drive_stall_s: float = 3.0  # driving that gains < 1 cm in this long is a bump (0: off)
+    drive_stall_s: float = 1.5  # driving that gains < 1 cm in this long is a bump (0: off)
     wall_patch_half_length_m: float = 0.25  # a contact stands for this much wall each side
     approach_speed_m_s: float = 0.2  # = cruise: no slow-down
     approach_distance_m: float = 0.5
@@ -116,6 +119,7 @@ class NavigatorOutput:
     state: str
     message: str = ""
     replanned: bool = False
+    exploring: bool = False  # driving where the way ahead is new (the arms may sweep)
 
 
 @dataclass
@@ -202,6 +206,8 @@ class Navigator:
         self.stall_contact: Contact | None = None  # the last stall bump (for the node to send)
         self._drive_progress: tuple[float, float, float] | None = None  # x, y [m], since [s]
         self._retrace = 0  # reversing: index of the driven path's point the rear heads for
+        self._exploring = False  # this cycle drives where the way ahead is new
+        self._backup_turning = False  # reversing: turning in place onto the path driven
 
     # -- commands ----------------------------------------------------------------------------
     def start(self, now_s: float, pose) -> None:
@@ -256,6 +262,7 @@ class Navigator:
         if math.isnan(self._state_since):
             self._state_since = now_s
         replanned = False
+        self._exploring = False
         target_v, target_w = 0.0, 0.0
         if self.state in ("driving", "turning"):
             if self.guide.at_goal(x, y):
@@ -273,14 +280,17 @@ class Navigator:
                 self._backup_from = (x, y)
                 self._backup_progress = (0.0, now_s)
                 self._retrace = len(self._driven) - 1
+                self._backup_turning = False
                 self._set("backing_up", now_s, "backing up")
         elif self.state == "backing_up":
             travelled = math.hypot(x - self._backup_from[0], y - self._backup_from[1])
             c = self.config
             if travelled >= self._backup_progress[0] + 0.01:
                 self._backup_progress = (travelled, now_s)
+            target_w, retraced, in_place = self._backup_turn(x, y, yaw)
+            if in_place:
+                self._backup_progress = (self._backup_progress[0], now_s)
             stalled = now_s - self._backup_progress[1] >= c.backup_stall_s
-            target_w, retraced = self._backup_turn(x, y, yaw)
             if stalled or retraced or travelled >= c.max_backup_distance_m or (
                     travelled >= c.backup_distance_m
                     and self.wall_clearance_m(x, y) >= c.turn_clearance_m):
@@ -288,7 +298,7 @@ class Navigator:
                 self._contacts.clear()
                 self._replan(now_s, (x, y, yaw))
                 replanned = True
-            else:
+            elif not in_place:
                 target_v = -self.config.backup_speed_m_s
         elif self.state == "replanning":
             replanned = self._replan(now_s, (x, y, yaw))
@@ -299,7 +309,8 @@ class Navigator:
         if self.state in ("arrived", "no_path", "stopped", "error", "idle"):
             v = self._linear.toward(0.0, c.linear_decel_m_s2, c.linear_decel_m_s2, dt)
             w = self._angular.toward(0.0, c.angular_accel_rad_s2, c.angular_accel_rad_s2, dt)
-        return NavigatorOutput(v, w, self.state, self.message, replanned)
+        return NavigatorOutput(v, w, self.state, self.message, replanned,
+                               self._exploring and self.state == "driving")
 
     # -- internals ---------------------------------------------------------------------------
     def _follow(self, now_s: float, x: float, y: float, yaw: float) -> tuple[float, float]:
@@ -317,6 +328,7 @@ class Navigator:
         if self.state == "turning":
             return 0.0, math.copysign(c.turn_in_place_rate_rad_s, error)
         known = self.driven_ahead(x, y, yaw)
+        self._exploring = not known
         speed = c.cruise_speed_m_s if known else min(c.explore_speed_m_s, c.cruise_speed_m_s)
         w_max = c.max_turn_rate_rad_s if known else min(c.explore_turn_rate_rad_s,
                                                          c.max_turn_rate_rad_s)
@@ -367,11 +379,16 @@ class Navigator:
                         self.config.wall_patch_half_length_m)
         return float(np.linalg.norm(offset - along[:, None] * tangents, axis=1).min())
 
-    def _backup_turn(self, x: float, y: float, yaw: float) -> tuple[float, bool]:
+    def _backup_turn(self, x: float, y: float, yaw: float) -> tuple[float, bool, bool]:
         """While reversing, steer the rear back along the path driven before the bump (gain
-        `backup_turn_gain_per_s`; 0: straight back): there is no sensor behind, and only where
-        the body has been is known to be clear. Returns the turn rate [rad/s] and whether the
-        path driven is used up (nothing known behind)."""
+        `backup_turn_gain_per_s`, at most `backup_max_turn_rate_rad_s`; 0 gain: straight
+        back): there is no sensor behind, and only where the body has been is known to be
+        clear. Where the rear's heading error exceeds `turn_in_place_rad` (the path driven
+        turned in place there) it turns in place until the error is below
+        `resume_drive_rad`, as the robot did there: reversing while turning fast sweeps the
+        arms and the rear corners off the path driven. Returns the turn rate [rad/s],
+        whether the path driven is used up (nothing known behind) and whether it turns in
+        place."""
         c = self.config
         driven = self._driven
         while self._retrace > 0 and math.hypot(driven[self._retrace][0] - x,
@@ -379,12 +396,18 @@ class Navigator:
             self._retrace -= 1
         tx, ty = driven[self._retrace] if driven else (x, y)
         if self._retrace == 0 and math.hypot(tx - x, ty - y) < RETRACE_AHEAD_M:
-            return 0.0, True
+            return 0.0, True, False
         if c.backup_turn_gain_per_s == 0.0:
-            return 0.0, False
+            return 0.0, False, False
         error = math.remainder(math.atan2(ty - y, tx - x) - (yaw + math.pi), 2 * math.pi)
-        return float(np.clip(c.backup_turn_gain_per_s * error, -c.max_turn_rate_rad_s,
-                             c.max_turn_rate_rad_s)), False
+        if self._backup_turning and abs(error) < c.resume_drive_rad:
+            self._backup_turning = False
+        elif not self._backup_turning and abs(error) > c.turn_in_place_rad:
+            self._backup_turning = True
+        if self._backup_turning:
+            return math.copysign(c.turn_in_place_rate_rad_s, error), False, True
+        w_max = min(c.max_turn_rate_rad_s, c.backup_max_turn_rate_rad_s)
+        return float(np.clip(c.backup_turn_gain_per_s * error, -w_max, w_max)), False, False
 
     def _replan(self, now_s: float, pose) -> bool:
         """Ask the guide for a path; True once it answered (path or no path)."""

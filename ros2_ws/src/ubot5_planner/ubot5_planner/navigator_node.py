@@ -10,6 +10,9 @@ Topics (relative names):
   out  cmd_vel            geometry_msgs/Twist (reliable): body twist, at `control_rate_hz`
   out  navigator/status   ubot5_interfaces/NavigatorStatus: on change and at 2 Hz
   out  joint_position_commands  sensor_msgs/JointState: the bumper posture on start
+  out  {left,right}_arm/equilibrium_target  geometry_msgs/PointStamped (reliable, base frame):
+       the compliant arms' lateral sweep across the body front while exploring
+       (`arm_sweep`; `sweep_period_s` 0: none)
 Services: navigator/start, navigator/stop (std_srvs/Trigger). On start the arms go to the
 bumper posture (ubot5_force/config/bumper_posture.yaml) and, with `use_compliance`, the
 compliance controller's `{arm}/set_control_mode` is asked for "compliant" (skipped with a
@@ -24,7 +27,7 @@ import time
 from pathlib import Path as FilePath
 
 import yaml
-from geometry_msgs.msg import PoseArray, Twist
+from geometry_msgs.msg import PointStamped, PoseArray, Twist
 from nav_msgs.msg import Odometry, Path
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
@@ -38,6 +41,7 @@ from ubot5_node_support.log_throttle import KeyedThrottle
 from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import ParameterRangeError, declare_described
 
+from ubot5_planner.arm_sweep import ArmSweep, ArmSweepConfig, ArmSweepError
 from ubot5_planner.contact_sources import ContactSources
 from ubot5_planner.navigator import Navigator, NavigatorConfig, NavigatorError
 from ubot5_planner.streamline_guide import PathGuide
@@ -58,7 +62,8 @@ def _yaw(q) -> float:
     return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
 
 
-def _bumper_posture(path_text: str) -> dict:
+def _bumper_posture(path_text: str) -> tuple[dict, dict]:
+    """Joint name -> [rad] and arm -> end-effector position in it (base frame) [m]."""
     if path_text:
         path = FilePath(path_text)
     else:
@@ -67,7 +72,9 @@ def _bumper_posture(path_text: str) -> dict:
         path = FilePath(get_package_share_directory("ubot5_force")) / "config" / \
             "bumper_posture.yaml"
     data = yaml.safe_load(path.read_text())["bumper_posture"]
-    return dict(zip(data["joint_names"], data["positions_rad"]))
+    positions = {arm: [float(v) for v in data["end_effector_xyz_m"][arm]]
+                 for arm in ("left", "right")}
+    return dict(zip(data["joint_names"], data["positions_rad"])), positions
 
 
 class NavigatorNode(Node):
@@ -90,15 +97,24 @@ class NavigatorNode(Node):
                 max_backup_distance_m=p["max_backup_distance_m"],
                 backup_stall_s=p["backup_stall_s"], drive_stall_s=p["drive_stall_s"],
                 backup_turn_gain_per_s=p["backup_turn_gain_per_s"],
+                backup_max_turn_rate_rad_s=p["backup_max_turn_rate_rad_s"],
                 approach_speed_m_s=p["approach_speed_m_s"],
                 approach_distance_m=p["approach_distance_m"])
             self.guide = PathGuide(p["lookahead_m"], p["goal_tolerance_m"])
         except (NavigatorError, ValueError) as exc:
             raise ParameterValueError(str(exc)) from exc
         try:
-            self._posture = _bumper_posture(p["bumper_posture_file"])
-        except (OSError, KeyError, TypeError, yaml.YAMLError, LookupError) as exc:
+            self._posture, end_effectors = _bumper_posture(p["bumper_posture_file"])
+        except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError, LookupError) as exc:
             raise ParameterValueError(f"bumper posture: {exc}") from exc
+        try:
+            self._sweep_config = ArmSweepConfig(p["sweep_period_s"], p["sweep_inner_y_m"],
+                                                p["sweep_outer_y_m"])
+            self._end_effectors = end_effectors
+            self._sweep = ArmSweep(end_effectors, self._sweep_config)
+        except ArmSweepError as exc:
+            raise ParameterValueError(f"arm sweep: {exc}") from exc
+        self._sweep_sent: dict = {}
         self._config = config
         self.navigator = Navigator(self.guide, config)
         self._throttle = KeyedThrottle(2.0)
@@ -111,6 +127,9 @@ class NavigatorNode(Node):
         self._status_pub = self.create_publisher(NavigatorStatus, "navigator/status", 10)
         self._posture_pub = self.create_publisher(JointState, "joint_position_commands",
                                                   COMMAND_QOS)
+        self._equilibrium_pubs = {
+            arm: self.create_publisher(PointStamped, f"{arm}_arm/equilibrium_target",
+                                       COMMAND_QOS) for arm in ("left", "right")}
         self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data)
         self.create_subscription(ContactEvent, "contact_events", self._on_contact, EVENT_QOS)
         self.create_subscription(Path, "planner/path", self._on_path, PATH_QOS)
@@ -179,6 +198,11 @@ class NavigatorNode(Node):
                                               "turn towards downhill while reversing (0: "
                                               "straight back over the strip just driven) "
                                               "[1/s]", 0.0, 20.0),
+            "backup_max_turn_rate_rad_s": declare(
+                "backup_max_turn_rate_rad_s", d.backup_max_turn_rate_rad_s,
+                "turn rate limit while reversing (the arms and rear corners sweep); where the "
+                "path driven turns more than turn_in_place_rad it turns in place [rad/s]",
+                0.0, 5.0),
             "backup_stall_s": declare("backup_stall_s", d.backup_stall_s,
                                       "stop reversing when it gains < 1 cm in this long "
                                       "(blocked behind) [s]", 0.1, 60.0),
@@ -206,6 +230,16 @@ class NavigatorNode(Node):
             "service_timeout_s": declare("service_timeout_s", 2.0,
                                          "wait this long for the compliance services [s]",
                                          0.0, 60.0),
+            "sweep_period_s": declare("sweep_period_s", ArmSweepConfig().period_s,
+                                      "period of the compliant arms' lateral sweep across "
+                                      "the body front while exploring (0: none) [s]",
+                                      0.0, 60.0),
+            "sweep_inner_y_m": declare("sweep_inner_y_m", ArmSweepConfig().inner_y_m,
+                                       "sweep: innermost end-effector centre from the centre "
+                                       "line [m]", 0.0, 0.5),
+            "sweep_outer_y_m": declare("sweep_outer_y_m", ArmSweepConfig().outer_y_m,
+                                       "sweep: outermost end-effector centre from the centre "
+                                       "line [m]", 0.0, 0.5),
             "contact_sources": declare("contact_sources", "",
                                        "comma-separated ContactEvent sources taken as bumps "
                                        "(e.g. 'deflection': the compliance controller's, as in "
@@ -267,6 +301,8 @@ class NavigatorNode(Node):
         try:
             self.navigator = Navigator(self.guide, self._config)
             self.navigator.start(self._now(), self._pose)
+            self._sweep = ArmSweep(self._end_effectors, self._sweep_config)
+            self._sweep_sent = {}
         except NavigatorError as exc:
             response.success, response.message = False, str(exc)
             return response
@@ -311,6 +347,8 @@ class NavigatorNode(Node):
         twist = Twist()
         twist.linear.x, twist.angular.z = out.linear_m_s, out.angular_rad_s
         self._cmd_pub.publish(twist)
+        if self._sweep_config.enabled:
+            self._publish_sweep(out.exploring)
         if self.navigator.stall_contact is not None:
             self._publish_stall(self.navigator.stall_contact)
             self.navigator.stall_contact = None
@@ -318,6 +356,24 @@ class NavigatorNode(Node):
             self._publish_status()
             if out.state in ("arrived", "no_path"):
                 self.get_logger().info(f"navigator: {out.state} ({out.message})")
+
+    def _publish_sweep(self, exploring: bool) -> None:
+        """The arms' equilibrium targets: swept while exploring, else held (sent on change)."""
+        try:
+            targets = self._sweep.targets(self._now(), exploring)
+        except ArmSweepError as exc:
+            self._warn("sweep", f"arm sweep: {exc}")
+            return
+        for arm, target in targets.items():
+            if arm in self._sweep_sent and all(
+                    abs(a - b) < 1e-4 for a, b in zip(target, self._sweep_sent[arm])):
+                continue
+            msg = PointStamped()
+            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.header.frame_id = self._p["base_frame_id"]
+            msg.point.x, msg.point.y, msg.point.z = (float(v) for v in target)
+            self._equilibrium_pubs[arm].publish(msg)
+            self._sweep_sent[arm] = [float(v) for v in target]
 
     def _publish_stall(self, contact) -> None:
         """A stall bump as a contact event (source "stall"), for the planner node to insert."""

@@ -1,0 +1,73 @@
+"""The bumper arms' lateral sweep across the body front."""
+
+import math
+
+import numpy as np
+import pytest
+from ubot5_planner.arm_sweep import ArmSweep, ArmSweepConfig, ArmSweepError
+
+POSTURE = {"left": [0.152, 0.188, 0.319], "right": [0.152, -0.188, 0.319]}
+CHASSIS_HALF_WIDTH_M = 0.14
+SPHERE_RADIUS_M = 0.04
+WALL_HALF_THICKNESS_M = 0.025
+
+
+def test_not_sweeping_or_off_holds_the_posture_then_where_the_sweep_stopped():
+    for sweep, active in ((ArmSweep(POSTURE), False),
+                          (ArmSweep(POSTURE, ArmSweepConfig(period_s=0.0)), True)):
+        for t in np.linspace(0, 10, 7):
+            targets = sweep.targets(t, active)
+            for arm in ("left", "right"):
+                assert np.allclose(targets[arm], POSTURE[arm])
+    sweep = ArmSweep(POSTURE)
+    swept = sweep.targets(1.0, True)
+    assert not np.allclose(swept["left"], POSTURE["left"])
+    for t in (1.5, 3.0, 9.0):
+        held = sweep.targets(t, False)
+        for arm in ("left", "right"):
+            assert np.allclose(held[arm], swept[arm])
+
+
+def test_arms_sweep_in_antiphase_between_inner_and_outer_keeping_x_and_z():
+    config = ArmSweepConfig(period_s=4.0, inner_y_m=0.05, outer_y_m=0.2)
+    sweep = ArmSweep(POSTURE, config)
+    times = np.linspace(0.0, 8.0, 801)
+    left = np.array([sweep.targets(t, True)["left"] for t in times])
+    right = np.array([sweep.targets(t, True)["right"] for t in times])
+    assert np.allclose(left[:, [0, 2]], [0.152, 0.319]) and np.allclose(
+        right[:, [0, 2]], [0.152, 0.319])
+    assert left[:, 1].min() == pytest.approx(0.05) and left[:, 1].max() == pytest.approx(0.2)
+    assert (right[:, 1] < 0).all() and (left[:, 1] > 0).all()
+    # antiphase: never both inside at once, so the spheres never meet
+    assert (left[:, 1] - right[:, 1]).min() == pytest.approx(0.25)
+    speed = np.abs(np.diff(left[:, 1]) / np.diff(times)).max()
+    assert speed == pytest.approx(config.peak_speed_m_s(), rel=1e-3)
+
+
+def test_default_sweep_covers_the_chassis_front_within_the_explore_lead():
+    """Every lateral position of a wall end (5 cm thick) that could meet the chassis front is
+    met by a sphere within the 2.4 s the sphere front leads the chassis at 0.045 m/s."""
+    sweep = ArmSweep(POSTURE)
+    lead_s = (0.152 + SPHERE_RADIUS_M - 0.08) / 0.045
+    times = np.arange(0.0, 2 * sweep.config.period_s, 0.01)
+    ys = np.array([[sweep.targets(t, True)[arm][1] for arm in ("left", "right")]
+                   for t in times])
+    reach = SPHERE_RADIUS_M + WALL_HALF_THICKNESS_M
+    for wall_y in np.linspace(-CHASSIS_HALF_WIDTH_M - WALL_HALF_THICKNESS_M,
+                              CHASSIS_HALF_WIDTH_M + WALL_HALF_THICKNESS_M, 67):
+        covered = (np.abs(ys - wall_y) < reach).any(axis=1)
+        gaps = np.diff(np.flatnonzero(np.concatenate(([True], covered, [True]))))
+        assert gaps.max() * 0.01 < lead_s, wall_y
+
+
+def test_bad_settings_and_postures_are_refused():
+    with pytest.raises(ArmSweepError):
+        ArmSweepConfig(inner_y_m=0.2, outer_y_m=0.1)
+    with pytest.raises(ArmSweepError):
+        ArmSweepConfig(period_s=math.nan)
+    with pytest.raises(ArmSweepError):
+        ArmSweep({"left": POSTURE["left"]})
+    with pytest.raises(ArmSweepError):
+        ArmSweep({"left": POSTURE["right"], "right": POSTURE["left"]})
+    with pytest.raises(ArmSweepError):
+        ArmSweep(POSTURE).targets(math.inf, True)

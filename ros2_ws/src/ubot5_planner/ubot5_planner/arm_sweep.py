@@ -1,0 +1,102 @@
+"""A lateral sweep of the bumper arms across the body's front while exploring, ROS-free.
+
+In the bumper posture the two end-effector spheres (8 cm) sit 0.19 m either side of the
+centre line: the whole 0.28 m chassis front lies between them, so a wall end met between
+them is felt by the body, not by an end-effector. A static posture cannot cover the front
+(two spheres cover 2 x (0.08 m + the wall's thickness) of the ~0.43 m that a wall end can
+meet), so while the way ahead is new the compliant equilibria move sideways: each sphere's
+centre follows `inner_y_m` .. `outer_y_m` from the centre line as a cosine of period
+`period_s` (x and z as in the posture), the two arms in antiphase (one inside while the
+other is outside: they never meet and the centre is covered twice per period). A wall
+between the spheres is met from the side by a sweeping sphere before the body reaches it
+(the sphere front leads the chassis front by ~0.11 m: 2.5 s at the explore speed; with
+the default period every lateral position of the chassis front is met within 2.5 s). Elsewhere (cruising where the way was
+driven, turning, backing up) the equilibria stay where the sweep left them: going back to
+the posture could push a sphere into the wall it just met (outer_y_m keeps the turning
+sweep within the posture's 0.28 m).
+
+A smooth cosine keeps the arm's acceleration (and so its inertial spring force) small: the
+contact detection sees the spring force, which at a steady equilibrium speed balances its
+own damping.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+ARMS = ("left", "right")
+
+
+class ArmSweepError(ValueError):
+    """Bad sweep settings or input."""
+
+
+@dataclass(frozen=True)
+class ArmSweepConfig:
+    """Distances [m] (sphere centre from the centre line), period [s]. period 0: off."""
+
+    period_s: float = 4.0
+    inner_y_m: float = 0.04  # the sphere (r 0.04) then reaches the centre line
+    outer_y_m: float = 0.19
+
+    def __post_init__(self):
+        for name in ("period_s", "inner_y_m", "outer_y_m"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ArmSweepError(f"{name} must be a finite number >= 0, got {value!r}")
+        if self.period_s > 0 and not self.inner_y_m < self.outer_y_m:
+            raise ArmSweepError("inner_y_m must be below outer_y_m")
+
+    @property
+    def enabled(self) -> bool:
+        return self.period_s > 0
+
+    def peak_speed_m_s(self) -> float:
+        """The sweep's largest equilibrium speed [m/s] (mid-sweep)."""
+        if not self.enabled:
+            return 0.0
+        return math.pi * (self.outer_y_m - self.inner_y_m) / self.period_s
+
+
+class ArmSweep:
+    """Equilibrium targets of both arms (base frame [m]) for a time and an activity."""
+
+    def __init__(self, posture_base_m: dict, config: ArmSweepConfig | None = None):
+        """`posture_base_m`: arm ("left"/"right") -> end-effector position in the bumper
+        posture (base frame, x ahead, y left) [m]."""
+        self.config = config or ArmSweepConfig()
+        self.posture_base_m = {}
+        for arm in ARMS:
+            if arm not in posture_base_m:
+                raise ArmSweepError(f"no posture position for the {arm} arm")
+            point = np.asarray(posture_base_m[arm], dtype=float)
+            if point.shape != (3,) or not np.isfinite(point).all():
+                raise ArmSweepError(f"{arm} posture position: expected 3 finite values")
+            if (point[1] > 0) != (arm == "left"):
+                raise ArmSweepError(f"{arm} posture position is on the wrong side (y = "
+                                    f"{point[1]:.3f} m)")
+            self.posture_base_m[arm] = point
+        self._held = {arm: point.copy() for arm, point in self.posture_base_m.items()}
+
+    def offset_y_m(self, arm: str, now_s: float) -> float:
+        """|y| [m] of the arm's sphere centre at `now_s` while sweeping."""
+        c = self.config
+        mid = 0.5 * (c.inner_y_m + c.outer_y_m)
+        amplitude = 0.5 * (c.outer_y_m - c.inner_y_m)
+        phase = 2.0 * math.pi * now_s / c.period_s + (0.0 if arm == "left" else math.pi)
+        return mid + amplitude * math.cos(phase)
+
+    def targets(self, now_s: float, sweeping: bool) -> dict:
+        """arm -> equilibrium target [m] (base frame): swept when `sweeping` and enabled,
+        else held where the last sweep left it (at first: the posture's position)."""
+        if not math.isfinite(now_s):
+            raise ArmSweepError("now_s must be finite")
+        if sweeping and self.config.enabled:
+            for arm, point in self.posture_base_m.items():
+                target = point.copy()
+                target[1] = math.copysign(self.offset_y_m(arm, now_s), point[1])
+                self._held[arm] = target
+        return {arm: target.copy() for arm, target in self._held.items()}
