@@ -14,7 +14,7 @@ import time
 import numpy as np
 import pytest
 from conftest import ROOT, NodeProcess
-from geometry_msgs.msg import Point, PoseArray, Twist
+from geometry_msgs.msg import Point, PointStamped, PoseArray, Twist
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
@@ -112,6 +112,8 @@ def nodes(probe):
     probe.subscribe(Path, "/planner/path", qos=RELIABLE)
     probe.subscribe(PoseArray, "/planner/goals", qos=LATCHED)
     probe.subscribe(NavigatorStatus, "/navigator/status", qos=10)
+    for arm in ("left", "right"):
+        probe.subscribe(PointStamped, f"/{arm}_arm/equilibrium_target", qos=RELIABLE)
     try:
         probe.wait_for("/planner/grid", timeout_s=30.0)
     except AssertionError:
@@ -189,4 +191,10 @@ def test_maze_crossed_through_the_nodes(probe, nodes):
     assert math.hypot(robot.pose[0] - GOAL[0], robot.pose[1] - GOAL[1]) < 0.3
     sensed = _grid(probe.messages("/planner/grid")[-1])
     assert (sensed == 70).sum() > 10  # the bump went into the map
+    # while exploring the arms swept sideways across the body front (antiphase)
+    for arm, sign in (("left", 1.0), ("right", -1.0)):
+        targets = probe.messages(f"/{arm}_arm/equilibrium_target")
+        ys = [sign * m.point.y for m in targets]
+        assert len(targets) > 20 and min(ys) < 0.06 and max(ys) > 0.17, (arm, len(ys))
+        assert {m.header.frame_id for m in targets} == {"base_link"}
     assert probe.call(Trigger, "/navigator/stop", Trigger.Request()).success
