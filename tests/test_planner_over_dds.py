@@ -106,7 +106,8 @@ def nodes(probe):
     navigator = NodeProcess(ROS2, "run", "ubot5_planner", "navigator_node", "--ros-args",
                             "-p", "use_compliance:=false", "-p", "explore_speed_m_s:=0.2",
                             "-p", "explore_turn_rate_rad_s:=0.8",
-                            "-p", "turn_in_place_rate_rad_s:=0.6", log_name="navigator")
+                            "-p", "turn_in_place_rate_rad_s:=0.6", "-p", "sweep_period_s:=4.0",
+                            log_name="navigator")
     probe.subscribe(OccupancyGrid, "/planner/grid", qos=LATCHED)
     probe.subscribe(Image, "/planner/potential", qos=LATCHED)
     probe.subscribe(Path, "/planner/path", qos=RELIABLE)

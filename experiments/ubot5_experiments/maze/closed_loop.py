@@ -40,9 +40,10 @@ class TrialSettings:
     time_limit_s: float = 300.0
     navigator_rate_hz: float = 50.0
     control_rate_hz: float = 250.0  # compliance controllers and contact detection
-    # 5 N (2 cm of the 250 N/m spring, as the node graph's deflection contacts): the
-    # arm sweep's own lag (joint friction while the equilibrium moves) reaches ~3 N
-    contact_on_threshold_n: float = 5.0
+    # with the arm sweep (`sweep`, off by default) 5 N (2 cm of the 250 N/m spring, as the
+    # node graph's deflection contacts): the sweep's own lag (joint friction while the
+    # equilibrium moves) reaches ~3 N
+    contact_on_threshold_n: float = 2.0
     contact_off_threshold_n: float = 1.0
     contact_min_interval_s: float = 0.3
     settle_s: float = 1.5

@@ -30,7 +30,8 @@ navigator_node:
     use_compliance: true          # compliance_controller_node's {arm}/set_control_mode
     bumper_posture_file: ""       # empty: ubot5_force's config/bumper_posture.yaml
     service_timeout_s: 2.0
-    sweep_period_s: 4.0           # arms sweep sideways across the body front while exploring [s]
+    sweep_period_s: 0.0           # arms sweep sideways across the body front while exploring
+                                  # [s] (0: off; 4 s covers the chassis front: see README)
     sweep_inner_y_m: 0.04         # ... end-effector centre from the centre line, innermost [m]
     sweep_outer_y_m: 0.19         # ... outermost [m] (0 period: no sweep)
     contact_sources: ""          # ContactEvent sources taken as bumps, comma-separated ("": all)

@@ -10,16 +10,16 @@ POSTURE = {"left": [0.152, 0.188, 0.319], "right": [0.152, -0.188, 0.319]}
 CHASSIS_HALF_WIDTH_M = 0.14
 SPHERE_RADIUS_M = 0.04
 WALL_HALF_THICKNESS_M = 0.025
+SWEEP = ArmSweepConfig(period_s=4.0)  # off by default
 
 
 def test_not_sweeping_or_off_holds_the_posture_then_where_the_sweep_stopped():
-    for sweep, active in ((ArmSweep(POSTURE), False),
-                          (ArmSweep(POSTURE, ArmSweepConfig(period_s=0.0)), True)):
+    for sweep, active in ((ArmSweep(POSTURE, SWEEP), False), (ArmSweep(POSTURE), True)):
         for t in np.linspace(0, 10, 7):
             targets = sweep.targets(t, active)
             for arm in ("left", "right"):
                 assert np.allclose(targets[arm], POSTURE[arm])
-    sweep = ArmSweep(POSTURE)
+    sweep = ArmSweep(POSTURE, SWEEP)
     swept = sweep.targets(1.0, True)
     assert not np.allclose(swept["left"], POSTURE["left"])
     for t in (1.5, 3.0, 9.0):
@@ -44,10 +44,10 @@ def test_arms_sweep_in_antiphase_between_inner_and_outer_keeping_x_and_z():
     assert speed == pytest.approx(config.peak_speed_m_s(), rel=1e-3)
 
 
-def test_default_sweep_covers_the_chassis_front_within_the_explore_lead():
+def test_a_4_s_sweep_covers_the_chassis_front_within_the_explore_lead():
     """Every lateral position of a wall end (5 cm thick) that could meet the chassis front is
     met by a sphere within the 2.4 s the sphere front leads the chassis at 0.045 m/s."""
-    sweep = ArmSweep(POSTURE)
+    sweep = ArmSweep(POSTURE, SWEEP)
     lead_s = (0.152 + SPHERE_RADIUS_M - 0.08) / 0.045
     times = np.arange(0.0, 2 * sweep.config.period_s, 0.01)
     ys = np.array([[sweep.targets(t, True)[arm][1] for arm in ("left", "right")]
@@ -62,7 +62,7 @@ def test_default_sweep_covers_the_chassis_front_within_the_explore_lead():
 
 def test_bad_settings_and_postures_are_refused():
     with pytest.raises(ArmSweepError):
-        ArmSweepConfig(inner_y_m=0.2, outer_y_m=0.1)
+        ArmSweepConfig(period_s=4.0, inner_y_m=0.2, outer_y_m=0.1)
     with pytest.raises(ArmSweepError):
         ArmSweepConfig(period_s=math.nan)
     with pytest.raises(ArmSweepError):
@@ -70,4 +70,4 @@ def test_bad_settings_and_postures_are_refused():
     with pytest.raises(ArmSweepError):
         ArmSweep({"left": POSTURE["right"], "right": POSTURE["left"]})
     with pytest.raises(ArmSweepError):
-        ArmSweep(POSTURE).targets(math.inf, True)
+        ArmSweep(POSTURE, SWEEP).targets(math.inf, True)

@@ -36,9 +36,11 @@ class ArmSweepError(ValueError):
 
 @dataclass(frozen=True)
 class ArmSweepConfig:
-    """Distances [m] (sphere centre from the centre line), period [s]. period 0: off."""
+    """Distances [m] (sphere centre from the centre line), period [s]. period 0: off (the
+    default: see the README, in compliant mode the arm's null space drifts while sweeping
+    and the forearm met side walls)."""
 
-    period_s: float = 4.0
+    period_s: float = 0.0
     inner_y_m: float = 0.04  # the sphere (r 0.04) then reaches the centre line
     outer_y_m: float = 0.19
 
