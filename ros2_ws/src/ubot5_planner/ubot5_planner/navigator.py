@@ -11,7 +11,8 @@ constant turn rate) when the error exceeds `turn_in_place_rad` until it is below
 references linearly. On a bump (a contact event from a
 compliant end-effector) it stops (braking at `bump_decel_m_s2`) and backs up by odometry
 along the path it drove before the bump (the rear steered onto it, gain
-`backup_turn_gain_per_s`; 0 reverses straight): nothing senses behind, and only where the
+`backup_turn_gain_per_s`, at most `backup_max_turn_rate_rad_s`, turning in place where the
+path driven turned in place; 0 reverses straight): nothing senses behind, and only where the
 body has been is known to be clear. It reverses `backup_distance_m` and on until the circle
 the robot sweeps turning in place (`turn_clearance_m` from its centre: the end-effectors
 reach 0.28 m) is clear of every wall patch felt so far (at most `max_backup_distance_m`; or
@@ -24,7 +25,7 @@ a wall end between the two spheres), put into the grid 0.15 m ahead. Stops at a 
 when no path is left.
 
 `update()` takes the odometry pose in the grid frame and returns the body twist for
-/cmd_vel. Contacts come in through `on_contact()` (base-frame point and normal, as in
+/cmd_vel (and whether it explores: drives where the way ahead is new, for `arm_sweep`). Contacts come in through `on_contact()` (base-frame point and normal, as in
 ubot5_interfaces/ContactEvent), stamped with the pose at which they were sensed.
 
 Where the directions come from is a guide: `PlannerGuide` owns a HarmonicPlanner (the
