@@ -25,7 +25,8 @@ a wall end between the two spheres), put into the grid 0.15 m ahead. Stops at a 
 when no path is left.
 
 `update()` takes the odometry pose in the grid frame and returns the body twist for
-/cmd_vel (and whether it explores: drives where the way ahead is new, for `arm_sweep`). Contacts come in through `on_contact()` (base-frame point and normal, as in
+/cmd_vel (and whether it explores: drives where the way ahead is new, for `arm_sweep`).
+Contacts come in through `on_contact()` (base-frame point and normal, as in
 ubot5_interfaces/ContactEvent), stamped with the pose at which they were sensed.
 
 Where the directions come from is a guide: `PlannerGuide` owns a HarmonicPlanner (the
