@@ -353,3 +353,26 @@ def test_yield_bias_leans_the_rest_friction_compensation_toward_giving_way(table
     np.testing.assert_allclose(biased[leaning], 0.9 * 0.3 * np.sign(lean[leaning]), atol=0.02)
     with pytest.raises(ComplianceError, match="unit vector"):
         ComplianceConfig(yield_bias_n=2.0, yield_direction_base=(1.0, 1.0, 0.0))
+
+
+def test_null_space_spring_pulls_the_posture_back_without_an_end_effector_force(table):
+    ctl = _controller(table, friction_compensation_fraction=0.0,
+                      coulomb_compensation_fraction=0.0, null_space_stiffness_nm_per_rad=1.0)
+    ctl.update(0.0, BUMPER, np.zeros(4))
+    ctl.set_mode("compliant")
+    ctl.update(DT, BUMPER, np.zeros(4))
+    # the elbow's swing about the shoulder-wrist line: a null-space step from the posture
+    jac = ctl.model.jacobian_base("right")
+    null = np.eye(4) - np.linalg.pinv(jac) @ jac
+    step = null @ np.array([0.0, 0.0, 0.3, 0.0])
+    assert np.linalg.norm(step) > 0.05
+    swung = np.asarray(BUMPER) + step
+    ctl.set_equilibrium_target(ctl.model.end_effector_position_base("right"), speed_m_s=100.0)
+    cmd = ctl.update(2 * DT, swung, np.zeros(4))
+    jac = ctl.model.jacobian_base("right")
+    extra = cmd.torques_nm - ctl.model.gravity_torques_nm("right") - jac.T @ cmd.spring_force_n
+    assert np.linalg.norm(extra) > 0.01  # a torque back toward the posture ...
+    assert float(extra @ step) < 0.0
+    np.testing.assert_allclose(np.linalg.pinv(jac).T @ extra, 0.0, atol=1e-9)  # ... no force
+    with pytest.raises(ComplianceError):
+        ComplianceConfig(null_space_stiffness_nm_per_rad=-1.0)

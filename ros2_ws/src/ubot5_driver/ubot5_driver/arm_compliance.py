@@ -113,6 +113,12 @@ class ComplianceConfig:
     # static friction the arm stays put. 0 = off.
     yield_direction_base: tuple = (-1.0, 0.0, 0.0)
     yield_bias_n: float = 0.0
+    # Compliant mode: a joint spring toward the posture (`posture_rad`, else the posture at
+    # mode entry) projected into the Jacobian's null space [N m/rad] (no end-effector force:
+    # the springs and the contact sensing are unchanged). A 4-joint arm under a 3-D spring
+    # otherwise leaves its null space (the elbow's swing about the shoulder-wrist line) to
+    # friction when the equilibrium moves. 0 = off.
+    null_space_stiffness_nm_per_rad: float = 0.0
     workspace_margin_m: float = 0.01
     min_reach_m: float = 0.08
     floor_z_m: float = -0.10
@@ -131,7 +137,8 @@ class ComplianceConfig:
         for name in ("null_space_gain_per_s", "jacobian_damping_m", "blend_s",
                      "friction_compensation_fraction", "coulomb_compensation_fraction",
                      "motion_memory_s", "workspace_margin_m", "min_reach_m",
-                     "end_effector_radius_m", "yield_bias_n"):
+                     "end_effector_radius_m", "yield_bias_n",
+                     "null_space_stiffness_nm_per_rad"):
             _finite_positive(getattr(self, name), name, allow_zero=True)
         direction = np.asarray(self.yield_direction_base, dtype=float)
         if direction.shape != (3,) or not np.isfinite(direction).all() or not (
@@ -223,6 +230,7 @@ class ArmComplianceController:
         self._q_command = None
         self._q_reference = None
         self._posture = None
+        self._null_posture = None  # compliant mode's null-space posture [rad]
         self._sensed_gravity_nm = None
         self._sensed_torque_nm = None
         self._equilibrium: MovingPoint | None = None
@@ -438,6 +446,8 @@ class ArmComplianceController:
                                         keep_path=True)
                 self._sensed_gravity_nm = (None if self._sensed_torque_nm is None
                                            else self._sensed_torque_nm.copy())
+                self._null_posture = (np.asarray(self.config.posture_rad, float)
+                                      if self.config.posture_rad is not None else q.copy())
         elif mode == "endpoint":
             self._q_reference = np.clip(q, self.lower_limits_rad, self.upper_limits_rad)
             self._posture = (np.asarray(self.config.posture_rad, float)
@@ -510,6 +520,10 @@ class ArmComplianceController:
             if profile.done(now_s):
                 self._profile = None
         tau_drive = jac.T @ (f_spring + f_profile)
+        if c.null_space_stiffness_nm_per_rad > 0 and self._null_posture is not None:
+            null = np.eye(4) - np.linalg.pinv(jac) @ jac
+            tau_drive = tau_drive + null.T @ (c.null_space_stiffness_nm_per_rad
+                                              * (self._null_posture - q))
         tau_lean = tau_drive
         if c.yield_bias_n > 0:
             tau_lean = tau_drive + jac.T @ (c.yield_bias_n * np.asarray(c.yield_direction_base))
