@@ -96,6 +96,12 @@ CARRY_PHASES = ("squeeze", "lift", "hold", "holding", "set_down")
 # lift-off throws it forward by a few cm.
 BACK_OFF_M = 0.03
 BACK_OFF_SPEED_M_S = 0.03
+# `station_keeping`: from the lift on the axle is driven back to BACK_OFF_M behind where it
+# stood when the lift began, by the wheel odometry (a twist command proportional to the
+# error): the lift-off throws the robot forward and the carry tuning's soft position loop
+# alone brings it back only slowly (instead of the fixed back-off twist).
+STATION_GAIN_1_S = 1.0
+STATION_SPEED_M_S = 0.05
 # Where the balancing robot stands: its torso's front this far from the pedestal [m] when the
 # bucket is where the goal says (the drawn offsets move the true bucket up to 3 cm either
 # way). The stand's geometry leaves 3 cm (`STAND_PEDESTAL_CLEARANCE_M`), less than a
@@ -112,6 +118,9 @@ PEDESTAL_CLEARANCE_M = 0.07
 # (loop gain about 0.9 for the whole load, see the README).
 PROBE_FEEDFORWARD = 0.0
 PROBE_LOAD_TIME_CONSTANT_S = 0.3
+# With `reach_limit` the machine's targets beyond an arm's reach are pulled this far inside
+# the controller's workspace shell (which already keeps its own margin) [m].
+REACH_MARGIN_M = 0.005
 
 
 def goal_center_xy_m(spec: BucketSpec, pedestal_clearance_m: float) -> np.ndarray:
@@ -159,6 +168,7 @@ class BalanceTrialLog(TrialLog):
     # "lean_ff" [rad], "payload_kg", "currents" (2,) wheel [A], "saturated",
     # "pedestal_force" the robot's contact force on the pedestal (truth) [N]
     base: dict = field(default_factory=dict)
+    placement: dict = field(default_factory=dict)  # `grasp_placement.Placement.summary()`
 
 
 def balance_settings(settings=None):
@@ -182,14 +192,18 @@ class _TiltedSoftware(_Software):
     """The stand-mode software plus the base's tilt from the IMU."""
 
     def __init__(self, sim, compliance_config, gains, estimator_gains, wheel_radius_m,
-                 gravity_from_tilt: bool):
+                 gravity_from_tilt: bool, wheel_separation_m: float = 0.38):
         from ubot5_force.imu_gravity import ImuGravity
         from ubot5_force.tilt_estimator import TiltEstimator
+        from ubot5_grasp.self_placement import WheelOdometry
 
         super().__init__(sim, compliance_config, gains, estimator_gains)
         self.imu_gravity = ImuGravity(TiltEstimator(wheel_radius_m=wheel_radius_m),
                                       GRAVITY_UPDATE_RAD)
         self.gravity_from_tilt = gravity_from_tilt
+        self.odometry = WheelOdometry(wheel_radius_m, wheel_separation_m)
+        self.reach_limit = False
+        self.reach_clamps = 0  # targets pulled inside the reach
 
     def sense_tilt(self, t_s: float, imu, wheel_rates) -> None:
         update = self.imu_gravity.update(t_s, imu.angular_velocity_rad_s,
@@ -206,45 +220,114 @@ class _TiltedSoftware(_Software):
         last equilibrium target is re-sent every step, rotated with the tilt; off: the
         (tilting) base frame again."""
         self._frame0 = self.rotation_stabilized() if on else None
+        self._frame_mode = "level" if on else None
         self._level_targets = {}
+
+    def world_frame(self, mode: str) -> None:
+        """The grasp machine in a level frame fixed to the floor by the wheel odometry:
+        "follow" (its origin and heading: base_link's where `mark_odometry` was called; the
+        machine's targets stay put while the base rolls, pitches or turns), "freeze" (from
+        now on the frame moves with the base again, level, with the offset it has now: what
+        the machine holds goes with the robot)."""
+        if mode == "follow":
+            self._frame_mode = "follow"
+            self._frozen = None
+            if not hasattr(self, "_level_targets"):
+                self._level_targets = {}
+        elif mode == "freeze":
+            x, y, yaw = self.odometry.pose()
+            self._frozen = (yaw, np.array([x, y, 0.0]))
+            self._frame_mode = "freeze"
+        else:
+            raise ValueError(f"world frame mode must be follow or freeze, got {mode!r}")
+
+    def mark_odometry(self) -> None:
+        self.odometry.mark()
+
+    def sense_odometry(self, wheel_angles_rad) -> None:
+        self.odometry.update(wheel_angles_rad, self.imu_gravity.estimator.estimate.pitch_rad)
 
     @property
     def level_active(self) -> bool:
-        return getattr(self, "_frame0", None) is not None
+        return getattr(self, "_frame_mode", None) == "level"
 
-    def _base_to_machine(self) -> np.ndarray | None:
-        frame0 = getattr(self, "_frame0", None)
-        return None if frame0 is None else frame0.T @ self.rotation_stabilized()
+    def _base_to_machine(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(R, t): machine point = R base point + t (vectors: R); None: the base frame."""
+        mode = getattr(self, "_frame_mode", None)
+        if mode is None:
+            return None
+        if mode == "level":
+            return self._frame0.T @ self.rotation_stabilized(), np.zeros(3)
+        if mode == "follow":
+            x, y, yaw = self.odometry.pose()
+            t = np.array([x, y, 0.0])
+        else:
+            yaw, t = self._frozen
+        return _rotation_z(yaw) @ self.rotation_stabilized(), t
+
+    def _world_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        x, y, yaw = self.odometry.pose()
+        return _rotation_z(yaw), np.array([x, y, 0.0])
+
+    def world_from_base(self, point_base_m) -> np.ndarray:
+        """A base-frame point in the odometry's level frame fixed to the floor [m]."""
+        rz, t = self._world_pose()
+        return rz @ (self.rotation_stabilized() @ np.asarray(point_base_m, float)) + t
+
+    def base_from_world(self, point_world_m) -> np.ndarray:
+        rz, t = self._world_pose()
+        return self.rotation_stabilized().T @ (rz.T @ (np.asarray(point_world_m, float) - t))
+
+    def level_from_world(self, point_world_m) -> np.ndarray:
+        """A floor-fixed point in the level frame at the axle now [m]."""
+        rz, t = self._world_pose()
+        return rz.T @ (np.asarray(point_world_m, float) - t)
 
     def sense(self) -> dict:
         import dataclasses
 
         sensed = super().sense()
-        m = self._base_to_machine()
-        if m is None:
+        frame = self._base_to_machine()
+        if frame is None:
             return sensed
+        m, t = frame
         return {arm: dataclasses.replace(
-            a, endpoint_m=m @ a.endpoint_m, equilibrium_m=m @ a.equilibrium_m,
+            a, endpoint_m=m @ a.endpoint_m + t, equilibrium_m=m @ a.equilibrium_m + t,
             spring_force_n=m @ a.spring_force_n,
             force_n=None if a.force_n is None else m @ a.force_n) for arm, a in sensed.items()}
+
+    def _reachable(self, arm: str, point_base_m: np.ndarray) -> np.ndarray:
+        """With `reach_limit`: the point pulled inside the arm's reach (a shortened probe)."""
+        if not getattr(self, "reach_limit", False):
+            return point_base_m
+        from ubot5_grasp.reach_limit import clamp_to_reach
+
+        workspace = self.controllers[arm].workspace
+        point, moved = clamp_to_reach(point_base_m, workspace.shoulder_m, workspace.max_reach_m,
+                                      REACH_MARGIN_M)
+        self.reach_clamps += int(moved)
+        return point
 
     def carry_out(self, t_s: float, orders: dict) -> str | None:
         import dataclasses
 
-        from ubot5_driver.arm_compliance import ComplianceError
+        from ubot5_driver.arm_compliance import ComplianceError, EndpointTargetError
 
-        m = self._base_to_machine()
-        if m is None:
+        frame = self._base_to_machine()
+        if frame is None:
             return super().carry_out(t_s, orders)
+        m, t = frame
         rotated = {}
         for arm, order in orders.items():
             changes = {}
             if order.equilibrium_target_m is not None:
                 self._level_targets[arm] = np.asarray(order.equilibrium_target_m, float).copy()
-                changes["equilibrium_target_m"] = m.T @ self._level_targets[arm]
+                changes["equilibrium_target_m"] = self._reachable(
+                    arm, m.T @ (self._level_targets[arm] - t))
             if order.endpoint_target_m is not None:
                 self._level_targets.pop(arm, None)
-                changes["endpoint_target_m"] = m.T @ np.asarray(order.endpoint_target_m, float)
+                changes["endpoint_target_m"] = self._reachable(
+                    arm, m.T @ (np.asarray(order.endpoint_target_m, float) - t))
             if order.push is not None:
                 changes["push"] = dataclasses.replace(order.push,
                                                       direction=m.T @ order.push.direction)
@@ -257,8 +340,9 @@ class _TiltedSoftware(_Software):
             if self.commands.get(arm) is None or self.commands[arm].mode != "compliant":
                 continue
             try:
-                self.controllers[arm].set_equilibrium_target(m.T @ target)
-            except ComplianceError as exc:
+                self.controllers[arm].set_equilibrium_target(
+                    self._reachable(arm, m.T @ (target - t)))
+            except (ComplianceError, EndpointTargetError) as exc:
                 return f"{arm} arm: {exc}"
         return error
 
@@ -306,6 +390,27 @@ class _TiltedSoftware(_Software):
         return np.array(forces).reshape(-1, 3), np.array(positions).reshape(-1, 3)
 
 
+class _Frames:
+    """Points between the grasp machine's frame (the floor-fixed level frame with
+    `world_frame`, else the tilting base frame), that floor-fixed frame ("world") and the
+    level frame at the axle now, for the self-placement."""
+
+    def __init__(self, software: _TiltedSoftware, world_frame: bool):
+        self._software = software
+        self._world = world_frame
+
+    def machine_to_world(self, point_m) -> np.ndarray:
+        p = np.asarray(point_m, float)
+        return p.copy() if self._world else self._software.world_from_base(p)
+
+    def world_to_machine(self, point_m) -> np.ndarray:
+        p = np.asarray(point_m, float)
+        return p.copy() if self._world else self._software.base_from_world(p)
+
+    def world_to_level(self, point_m) -> np.ndarray:
+        return self._software.level_from_world(point_m)
+
+
 def _pedestal_force_n(sim, name: str) -> float:
     """The robot's contact normal force on the bucket's pedestal (truth) [N]."""
     bodies = sim.world._objects[name]
@@ -324,10 +429,14 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                         pedestal_clearance_m: float = PEDESTAL_CLEARANCE_M,
                         probe_feedforward: float = PROBE_FEEDFORWARD,
                         carry_position_tolerance_m: float | None = None,
+                        placement="default", world_frame: bool = False,
+                        reach_limit: bool = True, station_keeping: bool = True,
                         progress=None) -> BalanceTrialLog:
     """One grasp of one bucket by the balancing robot `seed`; the log keeps truth apart.
     `settings`: the grasp machine's (default `balance_settings()`); `pedestal_clearance_m`:
-    the torso's front to the pedestal with the bucket where the goal says [m]."""
+    the torso's front to the pedestal with the bucket where the goal says [m]; `placement`:
+    ubot5_grasp `PlacementSettings` ("default": the defaults; None: off): probe once, drive
+    to the object by odometry, then grasp (`grasp_placement.Placement`)."""
     from ubot5_driver.payload_estimator import PayloadEstimator
     from ubot5_grasp.grasp_machine import (
         PROBING_PHASES,
@@ -339,6 +448,7 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
     from ubot5_sim.pybullet_world import STAND_CLEARANCE_M
 
     from ubot5_experiments.balance_harness import BalancingRobot
+    from ubot5_experiments.grasp_placement import Placement
 
     if load_model not in LOAD_MODELS:
         raise ValueError(f"load_model must be one of {LOAD_MODELS}, got {load_model!r}")
@@ -363,18 +473,37 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
         name = sim.spawn_bucket(spec.diameter_m, BUCKET_HEIGHT_M, spec.mass_kg, spec.friction,
                                 (bucket_world[0], bucket_world[1], pedestal_top))
         truth = _Truth(sim, name)
+        params = robot.model.parameters()
         software = _TiltedSoftware(sim, compliance_config, gains, estimator_gains,
-                                   robot.model.parameters().wheel_radius_m, gravity_from_tilt)
+                                   params.wheel_radius_m, gravity_from_tilt,
+                                   params.wheel_separation_m)
+        software.reach_limit = reach_limit
         wheels = robot._wheel_idx
 
         back_off_until = [None]
+        if placement == "default":
+            from ubot5_grasp.self_placement import PlacementSettings
+
+            placement = PlacementSettings()
+        place = (None if placement is None else
+                 Placement(placement, software.odometry, _Frames(software, world_frame),
+                           settings.approach_half_width_m))
+
+        station = [None]  # the odometry x the axle is kept at from the lift on [m]
 
         def period() -> bool:
-            if back_off_until[0] is not None and sim.time_s < back_off_until[0]:
+            if station[0] is not None:
+                error = station[0] - software.odometry.pose()[0]
+                robot.controller.command_twist(float(np.clip(
+                    STATION_GAIN_1_S * error, -STATION_SPEED_M_S, STATION_SPEED_M_S)), 0.0)
+            elif back_off_until[0] is not None and sim.time_s < back_off_until[0]:
                 robot.controller.command_twist(-BACK_OFF_SPEED_M_S, 0.0)
+            if place is not None and place.drive is not None:
+                robot.controller.command_twist(place.drive_speed(sim.time_s), 0.0)
             out = robot.period()
-            _, qd = sim.joint_state()
+            q, qd = sim.joint_state()
             software.sense_tilt(sim.time_s, robot.last_imu, qd[wheels])
+            software.sense_odometry(q[wheels])
             software.control_cycle(sim.time_s)
             return not (out.fallen or robot.truly_fallen())
 
@@ -388,15 +517,22 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
         axle_height = robot.model.parameters().wheel_radius_m
         center_level = np.array([nominal[0], nominal[1],
                                  pedestal_top + BUCKET_HEIGHT_M / 2 - axle_height])
-        center_base = software.rotation_stabilized().T @ center_level
+        software.mark_odometry()  # the odometry's floor-fixed level frame: here
+        if world_frame:  # the machine's frame: that one
+            software.world_frame("follow")
+            center_base = center_level
+        else:
+            center_base = software.rotation_stabilized().T @ center_level
         machine.start(GraspGoal(object_center_m=center_base,
                                 object_height_m=BUCKET_HEIGHT_M), sim.time_s)
+        plane_above_center_m = settings.grasp_height_fraction * BUCKET_HEIGHT_M
         keys = ("t", "phase", "bucket", "left_true", "right_true", "left_eq", "right_eq",
                 "left_x", "right_x", "left_force", "right_force", "left_current",
                 "right_current", "left_limit", "right_limit", "bucket_force")
         log.samples = {k: [] for k in keys}
         log.base = {k: [] for k in ("drift", "pitch", "equilibrium", "lean_ff", "payload_kg",
-                                    "currents", "saturated", "pedestal_force")}
+                                    "currents", "saturated", "pedestal_force", "stage_drift")}
+        stage_origin = origin.copy()  # the axle where the present probing stage began
         payload = PayloadEstimator(PAYLOAD_TIME_CONSTANT_S)
         controller = robot.controller
         phase = machine.phase
@@ -407,6 +543,7 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
         probe_load = np.zeros(2)
         t_end = sim.time_s + timeout_s
         outcome = None
+        out = None
         while sim.time_s < t_end and outcome is None:
             if not period():
                 log.fell, log.fall_time_s = True, sim.time_s
@@ -444,17 +581,46 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                     elif np.any(probe_load != 0.0):
                         probe_load[:] = 0.0
                         controller.set_load_feedforward(0.0, 0.0)
-                out = machine.step(sim.time_s, software.sense())
+                plane_z = center_level[2] + plane_above_center_m  # world
+                if place is not None and place.stage in ("open", "drive"):
+                    orders, placed = place.step(sim.time_s, software.sense(), plane_z)
+                    if orders is not None:
+                        error = software.carry_out(sim.time_s, orders)
+                        if error is not None:
+                            log.events.append((sim.time_s, f"placement: {error}"))
+                    if placed:  # the grasp proper, from where the robot stands now
+                        machine = GraspMachine(settings)
+                        goal_center = place.frames.world_to_machine(
+                            np.array([*place.center_xy_m, center_level[2]]))
+                        machine.start(GraspGoal(object_center_m=goal_center,
+                                                object_height_m=BUCKET_HEIGHT_M), sim.time_s)
+                        stage_origin = robot.base_position_m().copy()
+                        log.events.append((sim.time_s, "placed"))
+                out = (None if place is not None and place.stage in ("open", "drive")
+                       else machine.step(sim.time_s, software.sense()))
+                if out is not None and place is not None and place.stage in ("probe",
+                                                                              "release"):
+                    out = place.watch(sim.time_s, out, machine, plane_z)
+                    if place.stage == "release" and machine.phase in ("squeeze", "retract"):
+                        phase = machine.phase  # cancelled: no squeeze or retract tuning
+            if out is not None and cycle % MACHINE_EVERY == 0:
                 if machine.phase != phase:
                     phase = machine.phase
-                    if phase == "lift" and back_off:
+                    if phase == "lift" and station_keeping:
+                        station[0] = software.odometry.pose()[0] - BACK_OFF_M
+                    elif phase == "lift" and back_off:
                         back_off_until[0] = sim.time_s + BACK_OFF_M / BACK_OFF_SPEED_M_S
+                    if phase in ("release", "done"):
+                        station[0] = None
                     controller.freeze_integral(phase in TETHERED_PHASES)
                     if carry_tuning and phase in CARRY_PHASES:
                         controller.retune(carry_config(carry_position_tolerance_m))
                     elif position_hold and phase not in CARRY_PHASES:
                         controller.retune(hold_config())
-                    if level_frame and (phase in LEVEL_PHASES) != software.level_active:
+                    if world_frame:
+                        if phase in LEVEL_PHASES and phase == "squeeze":
+                            software.world_frame("freeze")
+                    elif level_frame and (phase in LEVEL_PHASES) != software.level_active:
                         software.level_frame(phase in LEVEL_PHASES)
                 error = software.carry_out(sim.time_s, out.orders)
                 if error is not None:
@@ -473,7 +639,8 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
             if cycle % LOG_EVERY == 0:
                 s = log.samples
                 s["t"].append(sim.time_s)
-                s["phase"].append(machine.phase)
+                s["phase"].append(machine.phase if place is None
+                                  else place.label(machine.phase))
                 s["bucket"].append(world_rel @ (truth.bucket_position_m() - origin))
                 force, links = truth.robot_force_on_bucket_n()
                 s["bucket_force"].append(world_rel @ force)
@@ -488,6 +655,8 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                     s[f"{arm}_current"].append(np.asarray(current, float).copy())
                     s[f"{arm}_limit"].append(np.asarray(c.current_limit_a, float).copy())
                 log.base["drift"].append(world_rel @ (robot.base_position_m() - origin))
+                log.base["stage_drift"].append(world_rel @ (robot.base_position_m()
+                                                            - stage_origin))
                 log.base["pitch"].append(robot.true_pitch_rad())
                 log.base["lean_ff"].append(controller.load_feedforward(
                     controller.gains.params)[1])
@@ -501,6 +670,9 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
             if progress is not None and cycle % 2500 == 0:
                 progress(sim.time_s, machine.phase, len(log.records))
         log.outcome = outcome
+        if place is not None:
+            log.placement = place.summary()
+        log.placement["reach_clamps"] = software.reach_clamps
         log.wall_s = time.monotonic() - wall0
         log.samples = {k: (v if k == "phase" else np.asarray(v)) for k, v in log.samples.items()}
         log.base = {k: np.asarray(v) for k, v in log.base.items()}
