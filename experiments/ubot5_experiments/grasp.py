@@ -59,6 +59,8 @@ class _Task:
     balance: bool = False
     load_model: str = "payload"
     pedestal_clearance_m: float | None = None
+    placement: bool = True
+    target_ahead_m: float | None = None
 
 
 def _extra_args(extra):
@@ -70,6 +72,12 @@ def _extra_args(extra):
                         help="balancing: torso front to pedestal [m] with the bucket where "
                              "the goal says (default grasp_balance_harness."
                              "PEDESTAL_CLEARANCE_M; the stand's geometry: 0.03)")
+    parser.add_argument("--no-placement", action="store_true",
+                        help="balancing: grasp from where the robot stands (no self-placement)")
+    parser.add_argument("--target-ahead-m", type=float, default=None,
+                        help="balancing: self-placement target, the object's centre this far "
+                             "ahead of the axle, level [m] (default ubot5_grasp.self_placement."
+                             "PlacementSettings)")
     args, unknown = parser.parse_known_args(list(extra))
     if unknown:
         raise SystemExit(f"grasp: unknown options {unknown}")
@@ -146,6 +154,8 @@ def _run_task(task: _Task):
 
     gains, estimator_gains = _gains(task.gains_path)
     if task.balance:
+        from ubot5_grasp.self_placement import PlacementSettings
+
         from ubot5_experiments.grasp_balance_harness import (
             PEDESTAL_CLEARANCE_M,
             run_balancing_trial,
@@ -153,10 +163,15 @@ def _run_task(task: _Task):
 
         clearance = (PEDESTAL_CLEARANCE_M if task.pedestal_clearance_m is None
                      else task.pedestal_clearance_m)
+        placement = None
+        if task.placement:
+            placement = (PlacementSettings() if task.target_ahead_m is None
+                         else PlacementSettings(target_ahead_m=task.target_ahead_m))
         return task.index, run_balancing_trial(task.seed, task.spec, None, compliance_config(),
                                                gains, estimator_gains,
                                                load_model=task.load_model,
-                                               pedestal_clearance_m=clearance)
+                                               pedestal_clearance_m=clearance,
+                                               placement=placement)
     log = run_trial(task.seed, task.spec, grasp_settings(), compliance_config(), gains,
                     estimator_gains)
     return task.index, log
@@ -203,7 +218,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     extra = _extra_args(options.extra)
     if extra.balance:
         return _run_balancing(options, progress, specs, gains_path, extra.load_model,
-                              extra.clearance_m)
+                              extra.clearance_m, not extra.no_placement, extra.target_ahead_m)
     progress.log(f"{trials} trials on robot seed {options.seed}, {options.jobs} job(s); gains "
                  f"{gains_path or 'nominal'}")
     tasks = [_Task(options.seed, i, spec, gains_path) for i, spec in enumerate(specs)]
@@ -302,7 +317,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
 PEDESTAL_CONTACT_N = 1.0  # the robot touching the pedestal harder than this leant on it
 
 
-def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m=None):
+def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m=None,
+                   placement=True, target_ahead_m=None):
     """The standard bucket at the drawn offsets, grasped while balancing."""
     from ubot5_experiments.grasp_balance_harness import PEDESTAL_CLEARANCE_M
     from ubot5_experiments.grasp_harness import BucketSpec
@@ -315,7 +331,8 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
     progress.log(f"{trials} trials balancing, robot seed {options.seed}, load model "
                  f"{load_model}, torso {100 * clearance_m:.1f} cm from the pedestal, "
                  f"{options.jobs} job(s)")
-    tasks = [_Task(options.seed, i, spec, gains_path, True, load_model, clearance_m)
+    tasks = [_Task(options.seed, i, spec, gains_path, True, load_model, clearance_m,
+                   placement, target_ahead_m)
              for i, spec in enumerate(specs)]
     scores = [None] * trials
     context = multiprocessing.get_context("spawn")
@@ -326,8 +343,13 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
                 score.update({k: v for k, v in score_trial(log).items()
                               if k != "normal_errors"})
                 drift = np.linalg.norm(log.base["drift"][:, :2], axis=1)
-                probing = np.array([p in PROBING for p in log.samples["phase"]])
-                score["probing_drift_m"] = float(drift[probing].max()) if probing.any() else 0.0
+                # While probing: from where the robot stood when that probing began (the
+                # placement probe, or the grasp's after the robot placed itself).
+                stage_drift = np.linalg.norm(log.base["stage_drift"][:, :2], axis=1)
+                probing = np.array([p.removeprefix("place_") in PROBING
+                                    for p in log.samples["phase"]])
+                score["probing_drift_m"] = (float(stage_drift[probing].max()) if probing.any()
+                                            else 0.0)
                 score["max_drift_m"] = float(drift.max())
                 score["pitch_range_deg"] = [float(np.degrees(log.base["pitch"].min())),
                                             float(np.degrees(log.base["pitch"].max()))]
@@ -338,6 +360,7 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
                                                    if touching.size else None)
                 score["max_payload_kg"] = float(log.base["payload_kg"].max())
                 score["saturated_fraction"] = float(log.base["saturated"].mean())
+            score["placement"] = log.placement
             score["leant_on_pedestal"] = (score.get("peak_pedestal_force_n", 0.0)
                                           > PEDESTAL_CONTACT_N)
             score["held_ignoring_pedestal"] = bool(score.get("success", False)) and not log.fell
@@ -355,8 +378,16 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
         "mode": "balance", "trials": trials, "successes": successes,
         "success_rate": successes / trials, "falls": sum(s["fell"] for s in scores),
         "leant_on_pedestal": sum(s["leant_on_pedestal"] for s in scores),
-        "leant_on_pedestal_while_probing": sum(s.get("pedestal_contact_phase") in PROBING
-                                               for s in scores),
+        "leant_on_pedestal_while_probing": sum(
+            (s.get("pedestal_contact_phase") or "").removeprefix("place_") in PROBING
+            for s in scores),
+        "placement": placement,
+        "placement_drives": sum(bool(s["placement"].get("travelled_m")) for s in scores),
+        "median_placement_drive_m": _median([s["placement"].get("travelled_m")
+                                             for s in scores
+                                             if s["placement"].get("travelled_m")]),
+        "reach_clamped_trials": sum(s["placement"].get("reach_clamps", 0) > 0
+                                    for s in scores),
         "pedestal_contacts_by_first_phase": {
             phase: sum(s.get("pedestal_contact_phase") == phase for s in scores)
             for phase in sorted({s.get("pedestal_contact_phase") for s in scores} - {None})},

@@ -25,7 +25,7 @@ class PlacementSettings:
     # (gravity-aligned; the shoulders are above the axle when upright) [m].
     target_ahead_m: float = 0.25
     # Within this of the target after the probe the robot does not move [m].
-    tolerance_m: float = 0.015
+    tolerance_m: float = 0.01
     max_drive_m: float = 0.15  # never drive farther than this on one probe's estimate
     max_speed_m_s: float = 0.04
     position_gain_1_s: float = 1.0  # commanded speed = this x the distance still to go
