@@ -430,7 +430,7 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                         probe_feedforward: float = PROBE_FEEDFORWARD,
                         carry_position_tolerance_m: float | None = None,
                         placement="default", world_frame: bool = False,
-                        reach_limit: bool = True, station_keeping: bool = True,
+                        reach_limit: bool = True, station_keeping: bool = False,
                         progress=None) -> BalanceTrialLog:
     """One grasp of one bucket by the balancing robot `seed`; the log keeps truth apart.
     `settings`: the grasp machine's (default `balance_settings()`); `pedestal_clearance_m`:
