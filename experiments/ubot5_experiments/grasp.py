@@ -315,6 +315,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
 
 
 PEDESTAL_CONTACT_N = 1.0  # the robot touching the pedestal harder than this leant on it
+PLACEMENT_DRIVE_M = 0.005  # a self-placement that moved the robot more than this drove
 
 
 def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m=None,
@@ -382,10 +383,11 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
             (s.get("pedestal_contact_phase") or "").removeprefix("place_") in PROBING
             for s in scores),
         "placement": placement,
-        "placement_drives": sum(bool(s["placement"].get("travelled_m")) for s in scores),
-        "median_placement_drive_m": _median([s["placement"].get("travelled_m")
-                                             for s in scores
-                                             if s["placement"].get("travelled_m")]),
+        "placement_drives": sum(abs(s["placement"].get("travelled_m") or 0.0)
+                                > PLACEMENT_DRIVE_M for s in scores),
+        "median_placement_drive_m": _median([
+            s["placement"].get("travelled_m") for s in scores
+            if abs(s["placement"].get("travelled_m") or 0.0) > PLACEMENT_DRIVE_M]),
         "reach_clamped_trials": sum(s["placement"].get("reach_clamps", 0) > 0
                                     for s in scores),
         "pedestal_contacts_by_first_phase": {

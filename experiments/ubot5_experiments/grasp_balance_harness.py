@@ -204,6 +204,7 @@ class _TiltedSoftware(_Software):
         self.odometry = WheelOdometry(wheel_radius_m, wheel_separation_m)
         self.reach_limit = False
         self.reach_clamps = 0  # targets pulled inside the reach
+        self._level_targets = {}
 
     def sense_tilt(self, t_s: float, imu, wheel_rates) -> None:
         update = self.imu_gravity.update(t_s, imu.angular_velocity_rad_s,
@@ -314,9 +315,7 @@ class _TiltedSoftware(_Software):
         from ubot5_driver.arm_compliance import ComplianceError, EndpointTargetError
 
         frame = self._base_to_machine()
-        if frame is None:
-            return super().carry_out(t_s, orders)
-        m, t = frame
+        m, t = (np.eye(3), np.zeros(3)) if frame is None else frame
         rotated = {}
         for arm, order in orders.items():
             changes = {}
@@ -333,6 +332,9 @@ class _TiltedSoftware(_Software):
                                                       direction=m.T @ order.push.direction)
             rotated[arm] = dataclasses.replace(order, **changes)
         error = super().carry_out(t_s, rotated)
+        if frame is None:  # the base frame: nothing to re-send
+            self._level_targets = {}
+            return error
         for arm, target in self._level_targets.items():
             order = rotated.get(arm)
             if order is not None and order.equilibrium_target_m is not None:
