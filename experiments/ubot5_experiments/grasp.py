@@ -15,7 +15,9 @@ robot propped up by the pedestal is not balancing: no success). `--load-model
 payload|feedforward|off`: how the sensed load enters the balance controller (default
 payload: a point mass at the hands in its model; see `grasp_balance_harness`).
 `--clearance-m`: where the balancing robot stands, its torso's front to the pedestal with the
-bucket where the goal says (default 0.07 m; the stand's geometry leaves 0.03 m). Pass
+bucket where the goal says (default 0.07 m; the stand's geometry leaves 0.03 m); from there it
+places itself (`--no-placement`: it does not; `--target-ahead-m`: where the object's centre
+should end up, level, ahead of the axle; see `grasp_placement`). Pass
 `--json results/grasp_balance.json --plots results/grasp_balance` to keep the stand-mode
 results.
 """

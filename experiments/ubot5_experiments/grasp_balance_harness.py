@@ -53,6 +53,13 @@ What the robot's software does in addition to the stand-mode grasp, from its own
   stiction at twice the rated currents; the stand-mode grasp uses it for force normals
   only), and fed forward it tips the robot over. `load_model="off"`: neither.
 
+- `placement` (default on, `grasp_placement.Placement`): the self-placement before the grasp
+  (first probe, centre from its contacts, drive by the wheel odometry, then a new grasp);
+  `reach_limit` (on): the machine's targets beyond an arm's reach pulled onto it;
+  `world_frame` (off; tried): the machine in the odometry's floor-fixed level frame while
+  probing; `station_keeping` (off; tried): the axle driven back by odometry from the lift on
+  instead of the back-off twist. Results of each in the README.
+
 Truth (scoring only): the bucket, the end-effectors and the base's drift are recorded in the
 world axes relative to the axle's position when the grasp started; the bucket centre at each
 probe is also given in the true base frame for the normal errors.
