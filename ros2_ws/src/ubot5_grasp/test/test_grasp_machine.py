@@ -403,6 +403,41 @@ def test_two_pushes_per_probe_record_the_positions_after_the_first_and_second():
         assert all(c.spread_m >= GraspSettings().min_chord_m for c in r.contacts)
 
 
+@pytest.mark.parametrize("reversal", ["relax", "direct"])
+def test_relaxed_reversing_pushes_start_from_zero_tangential_spring_pull(reversal):
+    """push_reversal relax: before each reversing push the equilibria move along the push axis
+    (the tangent of the estimated object) to the end-effectors' measured rests: the push is
+    tangential and ramps up from zero spring pull. direct (the default) takes the tangent
+    perpendicular to the deflection the last push left, which tilts the reversing push out
+    of the surface (it unloads the contact)."""
+    plant = FakeArms(np.array([0.26, 0.0]), rho=0.14, mu=0.8)
+    machine = GraspMachine(GraspSettings(hold_s=0.5, push_reversal=reversal))
+    machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
+    pushes = {arm: [] for arm in ARMS}  # (outward part of the push, tangential spring pull)
+
+    def on_step(t, out):
+        for arm, order in out.orders.items():
+            if order.push is not None:
+                a, d = plant.arms[arm], order.push.direction
+                outward = np.r_[a["x"][:2] - plant.center, 0.0]
+                outward /= np.linalg.norm(outward)
+                tangent = np.cross([0.0, 0.0, 1.0], outward)
+                tangent *= np.sign(tangent @ d)
+                pushes[arm].append((float(d @ outward),
+                                    float(K * (a["e"] - a["x"]) @ tangent)))
+
+    _, outputs = run(machine, plant, 200.0, on_step=on_step)
+    outcome = outputs[-1].outcome
+    assert outcome is not None and outcome.success, outcome
+    for arm in ARMS:
+        reversing = pushes[arm][1:3]  # the 2nd and 3rd push of the first probe
+        assert len(reversing) == 2
+        if reversal == "relax":
+            assert all(abs(out) < 0.05 and abs(pull) < 0.1 for out, pull in reversing), reversing
+        else:  # the pull the last push left adds to the push, which points out of the surface
+            assert all(out > 0.2 and pull > 0.5 for out, pull in reversing), reversing
+
+
 def test_the_node_yaml_sets_every_grasp_setting_validly():
     from pathlib import Path
 

@@ -21,7 +21,11 @@ push           `push_count` tangential pushes (ramped up and down), alternating 
                the object cancels; positions recorded after the last two. A push that did
                not make an end-effector slide is repeated harder, and up to
                `max_extra_pushes` more are made while the last two positions lie closer than
-               `min_chord_m`
+               `min_chord_m`. With `push_reversal: relax` every push of a probe goes along
+               the tangent of the first (the landing deflection's), and before each
+               reversing push the equilibria move along it to where the end-effectors rest,
+               measured: the spring's tangential pull that the last push left drops to zero
+               and the opposite push ramps up from it (no stick-slip jump across the contact)
 (estimate)     contact = mean of the recorded positions, inward normal = from it to the
                equilibrium; theta_1 (left), theta_2 (right), epsilon: a Table 6.1 row
 retract        equilibria back toward the probe starts (compliant)
@@ -70,6 +74,7 @@ PUSH_GROWTH = 1.3  # ... is repeated this much harder (up to push_force_max_n)
 STALL_WINDOW_S = 0.25  # a probing end-effector is blocked when, over this window, it ...
 STALL_FRACTION = 0.3  # ... moved less than this fraction of the probe's travel
 LOST_DEBOUNCE_S = 0.1
+RELAX_TOLERANCE_M = 0.001  # a relaxed equilibrium is this close to its target
 
 REASON_NO_CONTACT = "no contact found"
 REASON_LOST = "object lost"
@@ -200,6 +205,7 @@ class _ProbeArm:
     recorded: list = field(default_factory=list)
     forces: list = field(default_factory=list)
     push_n: float = 0.0  # this arm's push magnitude now [N]
+    tangent: np.ndarray | None = None  # push axis of this probe (push_reversal "relax")
     settled_m: np.ndarray | None = None  # where the last push left the end-effector
     settled: list = field(default_factory=list)  # positions after each push
     push_forces: list = field(default_factory=list)  # (push index, sensed force)
@@ -284,6 +290,7 @@ class GraspMachine:
         self._lift_height = goal.lift_height_m or s.lift_height_m
         self._grasp_z = float(center[2] + s.grasp_height_fraction * height)
         self._center_xy = center[:2].copy()
+        self._axis_xy = center[:2].copy()  # the object's axis as estimated [m]
         self.records = []
         self._outcome = None
         self._request = None
@@ -360,6 +367,9 @@ class GraspMachine:
         self._lost_since = None
         self._push_index = 0
         self._push_start = 0.0
+        self._relax: dict | None = None  # equilibrium targets while relaxing before a push
+        self._relax_start = 0.0
+        self._relaxed_at: float | None = None
         self._settle_start = None
         self._mode_wanted: str | None = None
         self._last_estimates: tuple | None = None
@@ -553,22 +563,78 @@ class GraspMachine:
             p.settled = []
         self._start_push(t_s)
 
+    def _deflection_tangent(self, arm: str) -> np.ndarray:
+        a = self._sense[arm]
+        try:
+            normal = horizontal_unit(a.equilibrium_m - a.endpoint_m, "deflection")
+        except ContactEstimateError:
+            normal = self._probe[arm].direction
+        return np.cross(Z_AXIS, normal)
+
+    def _surface_tangent(self, arm: str) -> np.ndarray:
+        """Tangent at the end-effector of the object as the robot knows it: perpendicular to
+        the line from the estimated object axis (the circle fitted to the last contacts, else
+        the goal's centre) to the end-effector; pointing the way z x (inward normal) does."""
+        a = self._sense[arm]
+        center = np.array([self._axis_xy[0], self._axis_xy[1], a.endpoint_m[2]])
+        try:
+            inward = horizontal_unit(center - a.endpoint_m, "axis - end-effector")
+        except ContactEstimateError:
+            return self._deflection_tangent(arm)
+        return np.cross(Z_AXIS, inward)
+
     def _start_push(self, t_s: float) -> None:
+        if self.settings.push_reversal == "relax":
+            for arm in ARMS:
+                self._probe[arm].tangent = self._surface_tangent(arm)
+            if self._push_index > 0:
+                self._begin_relax(t_s)
+                return
+        self._issue_push(t_s)
+
+    def _issue_push(self, t_s: float) -> None:
         s = self.settings
         sign = 1.0 if self._push_index % 2 == 0 else -1.0
         for arm in ARMS:
-            a = self._sense[arm]
-            try:
-                normal = horizontal_unit(a.equilibrium_m - a.endpoint_m, "deflection")
-            except ContactEstimateError:
-                normal = self._probe[arm].direction
-            tangent = np.cross(Z_AXIS, normal)
-            self._order(arm).push = Push(sign * tangent, self._probe[arm].push_n,
-                                         s.push_ramp_s, s.push_hold_s)
+            p = self._probe[arm]
+            tangent = p.tangent if p.tangent is not None else self._deflection_tangent(arm)
+            self._order(arm).push = Push(sign * tangent, p.push_n, s.push_ramp_s,
+                                         s.push_hold_s)
         self._push_start = t_s
+
+    def _begin_relax(self, t_s: float) -> None:
+        """Move each equilibrium along its push axis to the end-effector's measured rest: the
+        tangential spring pull goes to zero, the pressing (normal) part stays."""
+        self._relax = {}
+        for arm in ARMS:
+            a, t = self._sense[arm], self._probe[arm].tangent
+            target = a.equilibrium_m + float((a.endpoint_m - a.equilibrium_m) @ t) * t
+            self._relax[arm] = target
+            self._glides[arm] = _Glide(a.equilibrium_m.copy(), target,
+                                       self.settings.probe_speed_m_s, t_s)
+        self._relax_start = t_s
+        self._relaxed_at = None
+
+    def _run_relax(self, t_s: float, sense) -> None:
+        s = self.settings
+        glides_done = self._stream(t_s)
+        there = all(float(np.linalg.norm(sense[a].equilibrium_m - self._relax[a]))
+                    <= RELAX_TOLERANCE_M for a in ARMS)
+        if glides_done and there:
+            if self._relaxed_at is None:
+                self._relaxed_at = t_s
+            if t_s - self._relaxed_at >= s.push_settle_s:
+                self._relax = None
+                self._glides = {}
+                self._issue_push(t_s)
+        elif t_s - self._relax_start > s.push_timeout_s:
+            self._fail(t_s, REASON_LIMITS, "the equilibria did not relax before a push")
 
     def _run_push(self, t_s: float, sense) -> None:
         s = self.settings
+        if self._relax is not None:
+            self._run_relax(t_s, sense)
+            return
         profile_end = self._push_start + 2 * s.push_ramp_s + s.push_hold_s
         busy = any(sense[a].profile_active for a in ARMS)
         if t_s > profile_end + s.push_timeout_s:
@@ -635,6 +701,7 @@ class GraspMachine:
         self.records.append(record)
         self._out.record = record
         self._last_estimates = (estimates, normals, thetas, fit)
+        self._axis_xy = fit.center_xy_m.copy()
         if eps < self._threshold:
             self._enter("squeeze", t_s)
         elif len(self.records) >= self._max_probes:

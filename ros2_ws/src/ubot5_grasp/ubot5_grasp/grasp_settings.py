@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass, fields
 
 NORMAL_SOURCES = ("chord", "displacement", "force")
+PUSH_REVERSALS = ("relax", "direct")
 
 
 class GraspSettingsError(ValueError):
@@ -39,6 +40,12 @@ class GraspSettings:
     push_hold_s: float = 0.0
     push_settle_s: float = 0.3
     push_count: int = 3  # positions recorded after the last two
+    # How a push that reverses the last one starts: "relax" (the equilibrium first moves
+    # along the push axis to where the end-effector rests, so the push ramps up from zero
+    # tangential spring force; all pushes of a probe along the first push's tangent) or
+    # "direct" (at once, against the pull the last push left; the tangent from the present
+    # deflection).
+    push_reversal: str = "direct"
     # Which normal the grasp controller uses: "chord" (perpendicular to the chord through the
     # recorded positions; the thesis's when they are closer than min_chord_m),
     # "displacement" (the thesis's), "force" (from the sensed endpoint force).
@@ -114,6 +121,8 @@ class GraspSettings:
             raise GraspSettingsError("max_probes must be >= 1")
         if self.residual_threshold >= 1.0:
             raise GraspSettingsError("residual_threshold must be < 1")
+        if self.push_reversal not in PUSH_REVERSALS:
+            raise GraspSettingsError(f"push_reversal must be one of {PUSH_REVERSALS}")
         if self.normal_source not in NORMAL_SOURCES:
             raise GraspSettingsError(f"normal_source must be one of {NORMAL_SOURCES}")
         if not 0 < self.lost_compression_fraction < 1:
@@ -147,6 +156,9 @@ DESCRIPTIONS = {
     "push_settle_s": ("rest after each push before recording [s]", 0.0, 5.0),
     "push_count": ("tangential pushes per probe (positions recorded after the last two)",
                    2, 10),
+    "push_reversal": ("a reversing push: relax (equilibrium first moved along the push axis "
+                      "to the end-effector's rest, zero tangential spring pull) or direct",
+                      None, None),
     "normal_source": ("normal the grasp controller uses: chord, displacement (thesis) or force",
                       None, None),
     "min_chord_m": ("the chord normal needs the recorded positions this far apart [m]",
