@@ -75,6 +75,7 @@ STALL_WINDOW_S = 0.25  # a probing end-effector is blocked when, over this windo
 STALL_FRACTION = 0.3  # ... moved less than this fraction of the probe's travel
 LOST_DEBOUNCE_S = 0.1
 RELAX_TOLERANCE_M = 0.001  # a relaxed equilibrium is this close to its target
+BALANCE_SHIFT_MAX_M = 0.02  # push_reversal "balance": the equilibria shift at most this far
 
 REASON_NO_CONTACT = "no contact found"
 REASON_LOST = "object lost"
@@ -207,6 +208,7 @@ class _ProbeArm:
     push_n: float = 0.0  # this arm's push magnitude now [N]
     tangent: np.ndarray | None = None  # push axis of this probe (push_reversal "relax")
     settled_m: np.ndarray | None = None  # where the last push left the end-effector
+    slide_m: np.ndarray | None = None  # horizontal unit: the way the last push slid it
     settled: list = field(default_factory=list)  # positions after each push
     push_forces: list = field(default_factory=list)  # (push index, sensed force)
     history: deque = field(default_factory=deque)  # (t [s], end-effector along direction [m])
@@ -560,6 +562,7 @@ class GraspMachine:
             p = self._probe[arm]
             p.push_n = self.settings.push_force_n
             p.settled_m = self._sense[arm].endpoint_m.copy()
+            p.slide_m = None
             p.settled = []
         self._start_push(t_s)
 
@@ -584,13 +587,49 @@ class GraspMachine:
         return np.cross(Z_AXIS, inward)
 
     def _start_push(self, t_s: float) -> None:
-        if self.settings.push_reversal == "relax":
+        reversal = self.settings.push_reversal
+        if reversal in ("relax", "tangent"):
             for arm in ARMS:
                 self._probe[arm].tangent = self._surface_tangent(arm)
-            if self._push_index > 0:
+            if reversal == "relax" and self._push_index > 0:
                 self._begin_relax(t_s)
                 return
+        if reversal == "balance":
+            self._begin_balance(t_s)
+            return
         self._issue_push(t_s)
+
+    def _begin_balance(self, t_s: float) -> None:
+        """Pushes perpendicular to the line between the end-effectors (antiparallel: the
+        two pushes cancel exactly), and first both equilibria shift by the same vector so
+        that the two springs' forces, as sensed, sum to zero on the object."""
+        left, right = self._sense["left"], self._sense["right"]
+        try:
+            across = horizontal_unit(right.endpoint_m - left.endpoint_m, "left -> right")
+        except ContactEstimateError:
+            across = None
+        for arm, inward in (("left", across), ("right", None if across is None else -across)):
+            self._probe[arm].tangent = (self._deflection_tangent(arm) if inward is None
+                                        else np.cross(Z_AXIS, inward))
+        stiffness = []
+        for a in (left, right):
+            deflection = float(np.linalg.norm(a.equilibrium_m - a.endpoint_m))
+            if deflection > 1e-4:
+                stiffness.append(float(np.linalg.norm(a.spring_force_n)) / deflection)
+        net = left.spring_force_n + right.spring_force_n
+        net[2] = 0.0
+        shift = -net / sum(stiffness) if len(stiffness) == 2 else np.zeros(3)
+        norm = float(np.linalg.norm(shift))
+        if norm > BALANCE_SHIFT_MAX_M:
+            shift *= BALANCE_SHIFT_MAX_M / norm
+        self._relax = {}
+        for arm in ARMS:
+            a = self._sense[arm]
+            self._relax[arm] = a.equilibrium_m + shift
+            self._glides[arm] = _Glide(a.equilibrium_m.copy(), self._relax[arm],
+                                       self.settings.probe_speed_m_s, t_s)
+        self._relax_start = t_s
+        self._relaxed_at = None
 
     def _issue_push(self, t_s: float) -> None:
         s = self.settings
@@ -598,8 +637,10 @@ class GraspMachine:
         for arm in ARMS:
             p = self._probe[arm]
             tangent = p.tangent if p.tangent is not None else self._deflection_tangent(arm)
-            self._order(arm).push = Push(sign * tangent, p.push_n, s.push_ramp_s,
-                                         s.push_hold_s)
+            direction = sign * tangent
+            if s.push_reversal == "retrace" and p.slide_m is not None:
+                direction = -p.slide_m
+            self._order(arm).push = Push(direction, p.push_n, s.push_ramp_s, s.push_hold_s)
         self._push_start = t_s
 
     def _begin_relax(self, t_s: float) -> None:
@@ -654,8 +695,13 @@ class GraspMachine:
             p = self._probe[arm]
             x = sense[arm].endpoint_m.copy()
             # A push that did not make the end-effector slide is repeated harder.
-            if float(np.linalg.norm(x - p.settled_m)) < PUSH_SLIDE_MIN_M:
+            slide = x - p.settled_m
+            slide[2] = 0.0
+            p.slide_m = None
+            if float(np.linalg.norm(slide)) < PUSH_SLIDE_MIN_M:
                 p.push_n = min(s.push_force_max_n, p.push_n * PUSH_GROWTH)
+            else:
+                p.slide_m = slide / float(np.linalg.norm(slide))
             p.settled_m = x
             p.settled.append(x)
         self._push_index += 1
