@@ -75,6 +75,9 @@ STALL_WINDOW_S = 0.25  # a probing end-effector is blocked when, over this windo
 STALL_FRACTION = 0.3  # ... moved less than this fraction of the probe's travel
 LOST_DEBOUNCE_S = 0.1
 RELAX_TOLERANCE_M = 0.001  # a relaxed equilibrium is this close to its target
+INWARD_TILT_DEG = 30.0  # push_reversal "inward": pushes lean this far into the object
+REACH_FACTOR = 1.3  # push_reversal "reach": a push is cut once it slid this x min_chord_m
+REACH_HOLD_S = 1.0  # ... holding the largest push at most this long
 BALANCE_SHIFT_MAX_M = 0.02  # push_reversal "balance": the equilibria shift at most this far
 
 REASON_NO_CONTACT = "no contact found"
@@ -209,6 +212,9 @@ class _ProbeArm:
     tangent: np.ndarray | None = None  # push axis of this probe (push_reversal "relax")
     settled_m: np.ndarray | None = None  # where the last push left the end-effector
     slide_m: np.ndarray | None = None  # horizontal unit: the way the last push slid it
+    push_from_m: np.ndarray | None = None  # where the present push began (push_reversal reach)
+    push_direction: np.ndarray | None = None  # ... its direction (unit)
+    reached: bool = False  # ... and whether it has slid far enough (its push is ramping down)
     settled: list = field(default_factory=list)  # positions after each push
     push_forces: list = field(default_factory=list)  # (push index, sensed force)
     history: deque = field(default_factory=deque)  # (t [s], end-effector along direction [m])
@@ -369,7 +375,10 @@ class GraspMachine:
         self._lost_since = None
         self._push_index = 0
         self._push_start = 0.0
+        self._push_quiet_at: float | None = None  # push_reversal reach: profiles ended
+        self._push_seen_active = False
         self._relax: dict | None = None  # equilibrium targets while relaxing before a push
+        self._stiffness_sum: float | None = None  # both springs', sensed [N/m]
         self._relax_start = 0.0
         self._relaxed_at: float | None = None
         self._settle_start = None
@@ -594,6 +603,12 @@ class GraspMachine:
             if reversal == "relax" and self._push_index > 0:
                 self._begin_relax(t_s)
                 return
+        if reversal in ("landing", "reach") and self._push_index == 0:
+            for arm in ARMS:  # the landing deflection's tangent, kept for the probe
+                self._probe[arm].tangent = self._deflection_tangent(arm)
+        if reversal == "reach" and self._push_index > 0:
+            self._begin_relax(t_s)
+            return
         if reversal == "balance":
             self._begin_balance(t_s)
             return
@@ -611,17 +626,18 @@ class GraspMachine:
         for arm, inward in (("left", across), ("right", None if across is None else -across)):
             self._probe[arm].tangent = (self._deflection_tangent(arm) if inward is None
                                         else np.cross(Z_AXIS, inward))
+        self._begin_shift(t_s)
+
+    def _begin_shift(self, t_s: float) -> None:
+        """Both equilibria glide by the balancing shift before the push."""
+        left, right = self._sense["left"], self._sense["right"]
         stiffness = []
         for a in (left, right):
             deflection = float(np.linalg.norm(a.equilibrium_m - a.endpoint_m))
             if deflection > 1e-4:
                 stiffness.append(float(np.linalg.norm(a.spring_force_n)) / deflection)
-        net = left.spring_force_n + right.spring_force_n
-        net[2] = 0.0
-        shift = -net / sum(stiffness) if len(stiffness) == 2 else np.zeros(3)
-        norm = float(np.linalg.norm(shift))
-        if norm > BALANCE_SHIFT_MAX_M:
-            shift *= BALANCE_SHIFT_MAX_M / norm
+        self._stiffness_sum = sum(stiffness) if len(stiffness) == 2 else None
+        shift = self._balancing_shift(self._sense)
         self._relax = {}
         for arm in ARMS:
             a = self._sense[arm]
@@ -640,8 +656,37 @@ class GraspMachine:
             direction = sign * tangent
             if s.push_reversal == "retrace" and p.slide_m is not None:
                 direction = -p.slide_m
-            self._order(arm).push = Push(direction, p.push_n, s.push_ramp_s, s.push_hold_s)
+            if s.push_reversal == "inward":  # tilted into the object by the deflection
+                inward = np.cross(tangent, Z_AXIS)
+                tilt = math.radians(INWARD_TILT_DEG)
+                direction = math.cos(tilt) * direction + math.sin(tilt) * inward
+            magnitude, ramp_s, hold_s = p.push_n, s.push_ramp_s, s.push_hold_s
+            if s.push_reversal == "balance":  # equal and opposite pushes
+                magnitude = max(self._probe[a].push_n for a in ARMS)
+            if s.push_reversal == "reach":  # up to the largest push, cut once slid far enough
+                magnitude = s.push_force_max_n
+                ramp_s = s.push_ramp_s * s.push_force_max_n / s.push_force_n
+                hold_s = max(hold_s, REACH_HOLD_S)
+                p.push_from_m = self._sense[arm].endpoint_m.copy()
+                p.push_direction = direction.copy()
+                p.reached = False
+            self._order(arm).push = Push(direction, magnitude, ramp_s, hold_s)
         self._push_start = t_s
+        self._push_quiet_at = None
+        self._push_seen_active = False
+
+    def _cut_pushes_that_reached(self, sense) -> None:
+        """push_reversal "reach": an arm's push ramps down once its end-effector has slid
+        `REACH_FACTOR * min_chord_m` along the push (the chord the normal needs)."""
+        target = REACH_FACTOR * self.settings.min_chord_m
+        for arm in ARMS:
+            p = self._probe[arm]
+            if p.reached or p.push_from_m is None:
+                continue
+            slid = float((sense[arm].endpoint_m - p.push_from_m) @ p.push_direction)
+            if slid >= target:
+                p.reached = True
+                self._order_cancel_push(arm)
 
     def _begin_relax(self, t_s: float) -> None:
         """Move each equilibrium along its push axis to the end-effector's measured rest: the
@@ -655,6 +700,19 @@ class GraspMachine:
                                        self.settings.probe_speed_m_s, t_s)
         self._relax_start = t_s
         self._relaxed_at = None
+
+    def _balancing_shift(self, sense) -> np.ndarray:
+        """The common shift of both equilibria that makes the springs' sensed forces on the
+        object sum to zero (horizontal, at most BALANCE_SHIFT_MAX_M) [m]."""
+        if self._stiffness_sum is None:
+            return np.zeros(3)
+        net = sense["left"].spring_force_n + sense["right"].spring_force_n
+        net = np.array([net[0], net[1], 0.0])
+        shift = -net / self._stiffness_sum
+        norm = float(np.linalg.norm(shift))
+        if norm > BALANCE_SHIFT_MAX_M:
+            shift *= BALANCE_SHIFT_MAX_M / norm
+        return shift
 
     def _run_relax(self, t_s: float, sense) -> None:
         s = self.settings
@@ -678,9 +736,20 @@ class GraspMachine:
             return
         profile_end = self._push_start + 2 * s.push_ramp_s + s.push_hold_s
         busy = any(sense[a].profile_active for a in ARMS)
+        if s.push_reversal == "reach":
+            ramp_s = s.push_ramp_s * s.push_force_max_n / s.push_force_n
+            profile_end = self._push_start + 2 * ramp_s + max(s.push_hold_s, REACH_HOLD_S)
+            if busy:
+                self._push_seen_active = True
+                self._cut_pushes_that_reached(sense)
+            elif self._push_quiet_at is None and (self._push_seen_active
+                                                  or t_s >= profile_end):
+                self._push_quiet_at = t_s
         if t_s > profile_end + s.push_timeout_s:
             self._fail(t_s, REASON_LIMITS, "tangential push did not finish")
             return
+        if self._push_quiet_at is not None:
+            profile_end = self._push_quiet_at
         if busy or t_s < profile_end:
             return
         settle_end = profile_end + s.push_settle_s

@@ -9,7 +9,7 @@ import math
 from dataclasses import dataclass, fields
 
 NORMAL_SOURCES = ("chord", "displacement", "force")
-PUSH_REVERSALS = ("balance", "retrace", "tangent", "relax", "direct")
+PUSH_REVERSALS = ("inward", "reach", "landing", "balance", "retrace", "tangent", "relax", "direct")
 
 
 class GraspSettingsError(ValueError):
