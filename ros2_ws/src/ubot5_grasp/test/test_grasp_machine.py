@@ -438,6 +438,72 @@ def test_relaxed_reversing_pushes_start_from_zero_tangential_spring_pull(reversa
             assert all(out > 0.2 and pull > 0.5 for out, pull in reversing), reversing
 
 
+def _pushes_seen(plant, machine, t_end=200.0):
+    """Per push order: for each arm (outward part of the push along the true normal,
+    tangential spring pull along it) and the springs' net force on the object [N]."""
+    seen = []
+
+    def on_step(t, out):
+        if all(out.orders[arm].push is not None for arm in ARMS):
+            row = {}
+            for arm in ARMS:
+                a, d = plant.arms[arm], out.orders[arm].push.direction
+                outward = np.r_[a["x"][:2] - plant.center, 0.0]
+                outward /= np.linalg.norm(outward)
+                tangent = np.cross([0.0, 0.0, 1.0], outward)
+                tangent *= np.sign(tangent @ d)
+                row[arm] = (float(d @ outward), float(K * (a["e"] - a["x"]) @ tangent),
+                            out.orders[arm].push)
+            net = sum(K * (plant.arms[arm]["e"] - plant.arms[arm]["x"]) for arm in ARMS)
+            row["net_n"] = float(np.linalg.norm(net[:2]))
+            seen.append(row)
+
+    _, outputs = run(machine, plant, t_end, on_step=on_step)
+    return seen, outputs[-1].outcome
+
+
+def test_tangent_pushes_follow_the_estimated_object_without_relaxing():
+    """push_reversal tangent: every push along the tangent of the object as estimated (the
+    goal's centre on the first probe, here the true one): no push points out of the
+    object, and a reversing push still starts against the pull the last push left."""
+    plant = FakeArms(np.array([0.26, 0.0]), rho=0.14, mu=0.8)
+    machine = GraspMachine(GraspSettings(hold_s=0.5, push_reversal="tangent"))
+    machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
+    seen, outcome = _pushes_seen(plant, machine)
+    assert outcome is not None and outcome.success, outcome
+    assert len(seen) >= 3
+    for arm in ARMS:
+        assert all(abs(row[arm][0]) < 0.05 for row in seen), [row[arm][:2] for row in seen]
+        assert all(row[arm][1] > 0.5 for row in seen[1:3])  # not relaxed
+
+
+def test_balanced_pushes_cancel_and_leave_less_net_spring_force_than_direct_ones():
+    """push_reversal balance: before each push both equilibria shift together by what makes
+    the springs' sensed forces sum to zero on the object (exactly so where the end-effectors
+    do not slip as they shift: the first push of a probe, from the landing; less so after a
+    push, where they rest at the friction limit), and the two pushes are equal and
+    antiparallel (perpendicular to the line between the end-effectors). Against the direct
+    pushes on an object 3 cm off the goal's centre (first contacts not antipodal)."""
+    seen = {}
+    for reversal in ("balance", "direct"):
+        plant = FakeArms(np.array([0.29, 0.03]), rho=0.14, mu=0.8)
+        machine = GraspMachine(GraspSettings(hold_s=0.5, push_reversal=reversal))
+        machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
+        seen[reversal], outcome = _pushes_seen(plant, machine)
+        assert outcome is not None and outcome.success, (reversal, outcome)
+    balance, direct = seen["balance"], seen["direct"]
+    for row in balance:
+        pl, pr = row["left"][2], row["right"][2]
+        assert pl.direction @ pr.direction == pytest.approx(-1.0, abs=1e-9)
+        assert pl.magnitude_n == pr.magnitude_n
+    firsts = balance[::3]  # 3 pushes per probe here (no extra ones: mu = 0.8)
+    assert all(row["net_n"] < 0.01 for row in firsts), [row["net_n"] for row in balance]
+    assert max(r["net_n"] for r in balance) < 0.8 * max(r["net_n"] for r in direct)
+    # ... and the reversing pushes point less out of the object than the direct ones
+    outward = {k: max(max(r["left"][0], r["right"][0]) for r in v) for k, v in seen.items()}
+    assert outward["balance"] < 0.5 * outward["direct"], outward
+
+
 def test_the_node_yaml_sets_every_grasp_setting_validly():
     from pathlib import Path
 

@@ -21,11 +21,15 @@ push           `push_count` tangential pushes (ramped up and down), alternating 
                the object cancels; positions recorded after the last two. A push that did
                not make an end-effector slide is repeated harder, and up to
                `max_extra_pushes` more are made while the last two positions lie closer than
-               `min_chord_m`. With `push_reversal: relax` every push of a probe goes along
-               the tangent of the first (the landing deflection's), and before each
-               reversing push the equilibria move along it to where the end-effectors rest,
-               measured: the spring's tangential pull that the last push left drops to zero
-               and the opposite push ramps up from it (no stick-slip jump across the contact)
+               `min_chord_m`. `push_reversal` sets the push directions: "direct"
+               perpendicular to each arm's present deflection; "tangent" along the tangent
+               of the object as estimated (circle fitted to the last contacts, else the
+               goal's centre); "relax" as tangent, and before each reversing push the
+               equilibria move along it to where the end-effectors rest, measured, so the
+               push ramps up from zero tangential spring pull; "balance" perpendicular to
+               the line between the end-effectors (equal, antiparallel), after both
+               equilibria shifted together so that the springs' sensed forces on the object
+               sum to zero
 (estimate)     contact = mean of the recorded positions, inward normal = from it to the
                equilibrium; theta_1 (left), theta_2 (right), epsilon: a Table 6.1 row
 retract        equilibria back toward the probe starts (compliant)
@@ -75,9 +79,6 @@ STALL_WINDOW_S = 0.25  # a probing end-effector is blocked when, over this windo
 STALL_FRACTION = 0.3  # ... moved less than this fraction of the probe's travel
 LOST_DEBOUNCE_S = 0.1
 RELAX_TOLERANCE_M = 0.001  # a relaxed equilibrium is this close to its target
-INWARD_TILT_DEG = 30.0  # push_reversal "inward": pushes lean this far into the object
-REACH_FACTOR = 1.3  # push_reversal "reach": a push is cut once it slid this x min_chord_m
-REACH_HOLD_S = 1.0  # ... holding the largest push at most this long
 BALANCE_SHIFT_MAX_M = 0.02  # push_reversal "balance": the equilibria shift at most this far
 
 REASON_NO_CONTACT = "no contact found"
@@ -211,10 +212,6 @@ class _ProbeArm:
     push_n: float = 0.0  # this arm's push magnitude now [N]
     tangent: np.ndarray | None = None  # push axis of this probe (push_reversal "relax")
     settled_m: np.ndarray | None = None  # where the last push left the end-effector
-    slide_m: np.ndarray | None = None  # horizontal unit: the way the last push slid it
-    push_from_m: np.ndarray | None = None  # where the present push began (push_reversal reach)
-    push_direction: np.ndarray | None = None  # ... its direction (unit)
-    reached: bool = False  # ... and whether it has slid far enough (its push is ramping down)
     settled: list = field(default_factory=list)  # positions after each push
     push_forces: list = field(default_factory=list)  # (push index, sensed force)
     history: deque = field(default_factory=deque)  # (t [s], end-effector along direction [m])
@@ -375,10 +372,7 @@ class GraspMachine:
         self._lost_since = None
         self._push_index = 0
         self._push_start = 0.0
-        self._push_quiet_at: float | None = None  # push_reversal reach: profiles ended
-        self._push_seen_active = False
         self._relax: dict | None = None  # equilibrium targets while relaxing before a push
-        self._stiffness_sum: float | None = None  # both springs', sensed [N/m]
         self._relax_start = 0.0
         self._relaxed_at: float | None = None
         self._settle_start = None
@@ -571,7 +565,6 @@ class GraspMachine:
             p = self._probe[arm]
             p.push_n = self.settings.push_force_n
             p.settled_m = self._sense[arm].endpoint_m.copy()
-            p.slide_m = None
             p.settled = []
         self._start_push(t_s)
 
@@ -603,21 +596,17 @@ class GraspMachine:
             if reversal == "relax" and self._push_index > 0:
                 self._begin_relax(t_s)
                 return
-        if reversal in ("landing", "reach") and self._push_index == 0:
-            for arm in ARMS:  # the landing deflection's tangent, kept for the probe
-                self._probe[arm].tangent = self._deflection_tangent(arm)
-        if reversal == "reach" and self._push_index > 0:
-            self._begin_relax(t_s)
-            return
         if reversal == "balance":
             self._begin_balance(t_s)
             return
         self._issue_push(t_s)
 
     def _begin_balance(self, t_s: float) -> None:
-        """Pushes perpendicular to the line between the end-effectors (antiparallel: the
-        two pushes cancel exactly), and first both equilibria shift by the same vector so
-        that the two springs' forces, as sensed, sum to zero on the object."""
+        """push_reversal "balance": pushes perpendicular to the line between the
+        end-effectors (antiparallel, equal: the two pushes cancel on the object), and before
+        each push both equilibria shift by the same vector so that the two springs' forces,
+        as sensed, sum to zero on the object (an object that the pushes' couple turns on its
+        support slides under any net force)."""
         left, right = self._sense["left"], self._sense["right"]
         try:
             across = horizontal_unit(right.endpoint_m - left.endpoint_m, "left -> right")
@@ -626,18 +615,7 @@ class GraspMachine:
         for arm, inward in (("left", across), ("right", None if across is None else -across)):
             self._probe[arm].tangent = (self._deflection_tangent(arm) if inward is None
                                         else np.cross(Z_AXIS, inward))
-        self._begin_shift(t_s)
-
-    def _begin_shift(self, t_s: float) -> None:
-        """Both equilibria glide by the balancing shift before the push."""
-        left, right = self._sense["left"], self._sense["right"]
-        stiffness = []
-        for a in (left, right):
-            deflection = float(np.linalg.norm(a.equilibrium_m - a.endpoint_m))
-            if deflection > 1e-4:
-                stiffness.append(float(np.linalg.norm(a.spring_force_n)) / deflection)
-        self._stiffness_sum = sum(stiffness) if len(stiffness) == 2 else None
-        shift = self._balancing_shift(self._sense)
+        shift = self._balancing_shift(left, right)
         self._relax = {}
         for arm in ARMS:
             a = self._sense[arm]
@@ -647,46 +625,36 @@ class GraspMachine:
         self._relax_start = t_s
         self._relaxed_at = None
 
+    @staticmethod
+    def _balancing_shift(left: ArmSense, right: ArmSense) -> np.ndarray:
+        """The common shift of both equilibria that makes the springs' sensed forces on the
+        object sum to zero (horizontal, at most BALANCE_SHIFT_MAX_M; stiffness from each
+        spring's sensed force over its deflection) [m]."""
+        stiffness = 0.0
+        for a in (left, right):
+            deflection = float(np.linalg.norm(a.equilibrium_m - a.endpoint_m))
+            if deflection < 1e-4:
+                return np.zeros(3)
+            stiffness += float(np.linalg.norm(a.spring_force_n)) / deflection
+        net = left.spring_force_n + right.spring_force_n
+        shift = -np.array([net[0], net[1], 0.0]) / stiffness
+        norm = float(np.linalg.norm(shift))
+        if norm > BALANCE_SHIFT_MAX_M:
+            shift *= BALANCE_SHIFT_MAX_M / norm
+        return shift
+
     def _issue_push(self, t_s: float) -> None:
         s = self.settings
         sign = 1.0 if self._push_index % 2 == 0 else -1.0
         for arm in ARMS:
             p = self._probe[arm]
             tangent = p.tangent if p.tangent is not None else self._deflection_tangent(arm)
-            direction = sign * tangent
-            if s.push_reversal == "retrace" and p.slide_m is not None:
-                direction = -p.slide_m
-            if s.push_reversal == "inward":  # tilted into the object by the deflection
-                inward = np.cross(tangent, Z_AXIS)
-                tilt = math.radians(INWARD_TILT_DEG)
-                direction = math.cos(tilt) * direction + math.sin(tilt) * inward
-            magnitude, ramp_s, hold_s = p.push_n, s.push_ramp_s, s.push_hold_s
+            magnitude = p.push_n
             if s.push_reversal == "balance":  # equal and opposite pushes
                 magnitude = max(self._probe[a].push_n for a in ARMS)
-            if s.push_reversal == "reach":  # up to the largest push, cut once slid far enough
-                magnitude = s.push_force_max_n
-                ramp_s = s.push_ramp_s * s.push_force_max_n / s.push_force_n
-                hold_s = max(hold_s, REACH_HOLD_S)
-                p.push_from_m = self._sense[arm].endpoint_m.copy()
-                p.push_direction = direction.copy()
-                p.reached = False
-            self._order(arm).push = Push(direction, magnitude, ramp_s, hold_s)
+            self._order(arm).push = Push(sign * tangent, magnitude, s.push_ramp_s,
+                                         s.push_hold_s)
         self._push_start = t_s
-        self._push_quiet_at = None
-        self._push_seen_active = False
-
-    def _cut_pushes_that_reached(self, sense) -> None:
-        """push_reversal "reach": an arm's push ramps down once its end-effector has slid
-        `REACH_FACTOR * min_chord_m` along the push (the chord the normal needs)."""
-        target = REACH_FACTOR * self.settings.min_chord_m
-        for arm in ARMS:
-            p = self._probe[arm]
-            if p.reached or p.push_from_m is None:
-                continue
-            slid = float((sense[arm].endpoint_m - p.push_from_m) @ p.push_direction)
-            if slid >= target:
-                p.reached = True
-                self._order_cancel_push(arm)
 
     def _begin_relax(self, t_s: float) -> None:
         """Move each equilibrium along its push axis to the end-effector's measured rest: the
@@ -700,19 +668,6 @@ class GraspMachine:
                                        self.settings.probe_speed_m_s, t_s)
         self._relax_start = t_s
         self._relaxed_at = None
-
-    def _balancing_shift(self, sense) -> np.ndarray:
-        """The common shift of both equilibria that makes the springs' sensed forces on the
-        object sum to zero (horizontal, at most BALANCE_SHIFT_MAX_M) [m]."""
-        if self._stiffness_sum is None:
-            return np.zeros(3)
-        net = sense["left"].spring_force_n + sense["right"].spring_force_n
-        net = np.array([net[0], net[1], 0.0])
-        shift = -net / self._stiffness_sum
-        norm = float(np.linalg.norm(shift))
-        if norm > BALANCE_SHIFT_MAX_M:
-            shift *= BALANCE_SHIFT_MAX_M / norm
-        return shift
 
     def _run_relax(self, t_s: float, sense) -> None:
         s = self.settings
@@ -736,20 +691,9 @@ class GraspMachine:
             return
         profile_end = self._push_start + 2 * s.push_ramp_s + s.push_hold_s
         busy = any(sense[a].profile_active for a in ARMS)
-        if s.push_reversal == "reach":
-            ramp_s = s.push_ramp_s * s.push_force_max_n / s.push_force_n
-            profile_end = self._push_start + 2 * ramp_s + max(s.push_hold_s, REACH_HOLD_S)
-            if busy:
-                self._push_seen_active = True
-                self._cut_pushes_that_reached(sense)
-            elif self._push_quiet_at is None and (self._push_seen_active
-                                                  or t_s >= profile_end):
-                self._push_quiet_at = t_s
         if t_s > profile_end + s.push_timeout_s:
             self._fail(t_s, REASON_LIMITS, "tangential push did not finish")
             return
-        if self._push_quiet_at is not None:
-            profile_end = self._push_quiet_at
         if busy or t_s < profile_end:
             return
         settle_end = profile_end + s.push_settle_s
@@ -764,13 +708,8 @@ class GraspMachine:
             p = self._probe[arm]
             x = sense[arm].endpoint_m.copy()
             # A push that did not make the end-effector slide is repeated harder.
-            slide = x - p.settled_m
-            slide[2] = 0.0
-            p.slide_m = None
-            if float(np.linalg.norm(slide)) < PUSH_SLIDE_MIN_M:
+            if float(np.linalg.norm(x - p.settled_m)) < PUSH_SLIDE_MIN_M:
                 p.push_n = min(s.push_force_max_n, p.push_n * PUSH_GROWTH)
-            else:
-                p.slide_m = slide / float(np.linalg.norm(slide))
             p.settled_m = x
             p.settled.append(x)
         self._push_index += 1

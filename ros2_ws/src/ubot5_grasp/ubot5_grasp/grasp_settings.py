@@ -9,7 +9,7 @@ import math
 from dataclasses import dataclass, fields
 
 NORMAL_SOURCES = ("chord", "displacement", "force")
-PUSH_REVERSALS = ("inward", "reach", "landing", "balance", "retrace", "tangent", "relax", "direct")
+PUSH_REVERSALS = ("balance", "tangent", "relax", "direct")
 
 
 class GraspSettingsError(ValueError):
@@ -40,11 +40,14 @@ class GraspSettings:
     push_hold_s: float = 0.0
     push_settle_s: float = 0.3
     push_count: int = 3  # positions recorded after the last two
-    # How a push that reverses the last one starts: "relax" (the equilibrium first moves
-    # along the push axis to where the end-effector rests, so the push ramps up from zero
-    # tangential spring force; all pushes of a probe along the first push's tangent) or
-    # "direct" (at once, against the pull the last push left; the tangent from the present
-    # deflection).
+    # How the pushes of a probe are directed: "direct" (the thesis's: perpendicular to the
+    # present deflection, at once against the pull the last push left), "tangent" (along the
+    # tangent of the object as estimated: the circle fitted to the last contacts, else the
+    # goal's centre), "relax" (as tangent, and before a reversing push the equilibrium
+    # moves along it to where the end-effector rests: the push ramps up from zero
+    # tangential pull), "balance" (perpendicular to the line between the end-effectors,
+    # equal and opposite, after both equilibria shifted so the springs' sensed forces sum
+    # to zero on the object).
     push_reversal: str = "direct"
     # Which normal the grasp controller uses: "chord" (perpendicular to the chord through the
     # recorded positions; the thesis's when they are closer than min_chord_m),
@@ -156,8 +159,9 @@ DESCRIPTIONS = {
     "push_settle_s": ("rest after each push before recording [s]", 0.0, 5.0),
     "push_count": ("tangential pushes per probe (positions recorded after the last two)",
                    2, 10),
-    "push_reversal": ("a reversing push: relax (equilibrium first moved along the push axis "
-                      "to the end-effector's rest, zero tangential spring pull) or direct",
+    "push_reversal": ("push directions: direct (perpendicular to the deflection), tangent "
+                      "(of the estimated object), relax (tangent, reversing pushes from zero "
+                      "spring pull) or balance (antiparallel, springs' net force zeroed first)",
                       None, None),
     "normal_source": ("normal the grasp controller uses: chord, displacement (thesis) or force",
                       None, None),
