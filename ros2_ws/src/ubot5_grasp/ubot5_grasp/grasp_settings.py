@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass, fields
 
 NORMAL_SOURCES = ("chord", "displacement", "force")
+PUSH_REVERSALS = ("balance", "tangent", "relax", "direct")
 
 
 class GraspSettingsError(ValueError):
@@ -39,6 +40,15 @@ class GraspSettings:
     push_hold_s: float = 0.0
     push_settle_s: float = 0.3
     push_count: int = 3  # positions recorded after the last two
+    # How the pushes of a probe are directed: "direct" (the thesis's: perpendicular to the
+    # present deflection, at once against the pull the last push left), "tangent" (along the
+    # tangent of the object as estimated: the circle fitted to the last contacts, else the
+    # goal's centre), "relax" (as tangent, and before a reversing push the equilibrium
+    # moves along it to where the end-effector rests: the push ramps up from zero
+    # tangential pull), "balance" (perpendicular to the line between the end-effectors,
+    # equal and opposite, after both equilibria shifted so the springs' sensed forces sum
+    # to zero on the object).
+    push_reversal: str = "direct"
     # Which normal the grasp controller uses: "chord" (perpendicular to the chord through the
     # recorded positions; the thesis's when they are closer than min_chord_m),
     # "displacement" (the thesis's), "force" (from the sensed endpoint force).
@@ -114,6 +124,8 @@ class GraspSettings:
             raise GraspSettingsError("max_probes must be >= 1")
         if self.residual_threshold >= 1.0:
             raise GraspSettingsError("residual_threshold must be < 1")
+        if self.push_reversal not in PUSH_REVERSALS:
+            raise GraspSettingsError(f"push_reversal must be one of {PUSH_REVERSALS}")
         if self.normal_source not in NORMAL_SOURCES:
             raise GraspSettingsError(f"normal_source must be one of {NORMAL_SOURCES}")
         if not 0 < self.lost_compression_fraction < 1:
@@ -147,6 +159,10 @@ DESCRIPTIONS = {
     "push_settle_s": ("rest after each push before recording [s]", 0.0, 5.0),
     "push_count": ("tangential pushes per probe (positions recorded after the last two)",
                    2, 10),
+    "push_reversal": ("push directions: direct (perpendicular to the deflection), tangent "
+                      "(of the estimated object), relax (tangent, reversing pushes from zero "
+                      "spring pull) or balance (antiparallel, springs' net force zeroed first)",
+                      None, None),
     "normal_source": ("normal the grasp controller uses: chord, displacement (thesis) or force",
                       None, None),
     "min_chord_m": ("the chord normal needs the recorded positions this far apart [m]",
