@@ -178,25 +178,33 @@ def test_backing_up_is_capped_and_clear_walls_need_no_extra():
     assert start_x - robot.pose[0] == pytest.approx(0.15, abs=0.03)
 
 
-def test_backing_up_retraces_the_path_driven_and_ends_where_it_ends():
+def _bumped_after_an_l(corner_poses):
+    """A navigator that drove an L (up x = -0.6 from y = -0.6 in `corner_poses` steps of
+    2.5 cm, then along y = 0 to x = -0.19) and bumped there; its robot and the path."""
     planner = HarmonicPlanner()
     planner.set_goals([(2.0, 0.0)])
     planner.set_start(-1.5, 0.0)
     config = NavigatorConfig(**ONE_SPEED, backup_distance_m=0.15, turn_clearance_m=1.0,
                              max_backup_distance_m=0.8)
     nav = Navigator(PlannerGuide(planner), config)
-    # an L: up x = -0.6 from y = -0.6 to 0, then along y = 0 to x = -0.19; then the bump
-    corner = [(-0.6, -0.6 + 0.025 * k, math.pi / 2) for k in range(24)]
+    corner = [(-0.6, -0.6 + 0.025 * k, math.pi / 2) for k in range(corner_poses)]
     along = [(-0.6 + 0.025 * k, 0.0, 0.0) for k in range(17)]
-    nav.start(-4.1, corner[0])
+    t0 = -0.1 * (len(corner) + len(along))
+    nav.start(t0, corner[0])
     for k, pose in enumerate(corner + along):
-        nav.update(-4.1 + 0.1 * k, pose)
+        nav.update(t0 + 0.1 * k, pose)
     robot = Kinematic(*along[-1])
     assert nav.on_contact([0.19, 0.0, 0.3], [-1.0, 0.0, 0.0], list(robot.pose), "left")
+    return nav, robot, corner + along
+
+
+def test_backing_up_retraces_the_path_driven_and_ends_where_it_ends():
+    nav, robot, path = _bumped_after_an_l(24)
+    config = nav.config
     poses = []
     _run(nav, robot, 20.0, on_step=lambda t, r, n: poses.append(tuple(r.pose)),
          until=lambda: nav.state in ("driving", "turning"))
-    driven = np.array([p[:2] for p in corner + along])
+    driven = np.array([p[:2] for p in path])
     gaps = [np.hypot(*(driven - p[:2]).T).min() for p in poses]
     assert max(gaps) < 0.06  # the rear followed the L round its corner
     assert min(p[1] for p in poses) < -0.1  # and went down the first leg
@@ -306,20 +314,8 @@ def test_reversing_straight_when_the_backup_turn_gain_is_zero():
 
 
 def test_reversing_round_a_corner_turns_in_place_not_while_reversing_fast():
-    planner = HarmonicPlanner()
-    planner.set_goals([(2.0, 0.0)])
-    planner.set_start(-1.5, 0.0)
-    config = NavigatorConfig(**ONE_SPEED, backup_distance_m=0.15, turn_clearance_m=1.0,
-                             max_backup_distance_m=0.8)
-    nav = Navigator(PlannerGuide(planner), config)
-    # an L with a turn in place at its corner, then the bump
-    corner = [(-0.6, -0.6 + 0.025 * k, math.pi / 2) for k in range(25)]
-    along = [(-0.6 + 0.025 * k, 0.0, 0.0) for k in range(17)]
-    nav.start(-4.2, corner[0])
-    for k, pose in enumerate(corner + along):
-        nav.update(-4.2 + 0.1 * k, pose)
-    robot = Kinematic(*along[-1])
-    assert nav.on_contact([0.19, 0.0, 0.3], [-1.0, 0.0, 0.0], list(robot.pose), "left")
+    nav, robot, _ = _bumped_after_an_l(25)  # with a turn in place at its corner
+    config = nav.config
     outputs, _ = _run(nav, robot, 30.0, until=lambda: nav.state in ("driving", "turning"))
     backing = [o for o in outputs if o.state == "backing_up"]
     # reversing at (nearly) full speed, not in a ramp between reversing and turning in place
