@@ -218,7 +218,6 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             ctl.set_mode("compliant")
         sweep = None  # built at the first control cycle, from the equilibria at mode entry
         sweep_config = ArmSweepConfig(**settings.sweep)
-        sweep_targets = {}
         detector = ContactDetector(settings.contact_on_threshold_n,
                                    settings.contact_off_threshold_n,
                                    settings.contact_min_interval_s)
@@ -274,12 +273,9 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                     sweep = ArmSweep({arm: c.equilibrium_m for arm, c in arms.items()},
                                      sweep_config)
                 if sweep is not None and sweep_config.enabled:
-                    for arm, target in sweep.targets(now, out.exploring).items():
-                        if arm not in sweep_targets or not np.array_equal(
-                                target, sweep_targets[arm]):
-                            arms[arm].set_equilibrium_target(
-                                target, settings.sweep_equilibrium_speed_m_s)
-                            sweep_targets[arm] = target
+                    for arm, target in sweep.new_targets(now, out.exploring).items():
+                        arms[arm].set_equilibrium_target(
+                            target, settings.sweep_equilibrium_speed_m_s)
                 if navigator.state in ("arrived", "no_path", "stopped", "error"):
                     break
                 if now >= next_snapshot:

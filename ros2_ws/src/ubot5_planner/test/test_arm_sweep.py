@@ -71,3 +71,14 @@ def test_bad_settings_and_postures_are_refused():
         ArmSweep({"left": POSTURE["right"], "right": POSTURE["left"]})
     with pytest.raises(ArmSweepError):
         ArmSweep(POSTURE, SWEEP).targets(math.inf, True)
+
+
+def test_new_targets_are_only_the_moved_ones():
+    sweep = ArmSweep(POSTURE, SWEEP)
+    first = sweep.new_targets(0.0, False)
+    assert set(first) == {"left", "right"}  # everything at first
+    assert sweep.new_targets(0.5, False) == {}  # held: nothing to send
+    moved = sweep.new_targets(1.0, True)
+    assert set(moved) == {"left", "right"}
+    assert np.allclose(moved["left"], sweep.targets(1.0, True)["left"])
+    assert sweep.new_targets(2.0, False) == {}  # held where the sweep left them

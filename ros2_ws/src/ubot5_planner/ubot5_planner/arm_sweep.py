@@ -82,6 +82,7 @@ class ArmSweep:
                                     f"{point[1]:.3f} m)")
             self.posture_base_m[arm] = point
         self._held = {arm: point.copy() for arm, point in self.posture_base_m.items()}
+        self._sent: dict = {}
 
     def offset_y_m(self, arm: str, now_s: float) -> float:
         """|y| [m] of the arm's sphere centre at `now_s` while sweeping."""
@@ -102,3 +103,14 @@ class ArmSweep:
                 target[1] = math.copysign(self.offset_y_m(arm, now_s), point[1])
                 self._held[arm] = target
         return {arm: target.copy() for arm, target in self._held.items()}
+
+    def new_targets(self, now_s: float, sweeping: bool, tolerance_m: float = 1e-4) -> dict:
+        """Like `targets`, but only the arms whose target moved more than `tolerance_m`
+        since the last one this returned (all of them at first): what to send."""
+        changed = {}
+        for arm, target in self.targets(now_s, sweeping).items():
+            last = self._sent.get(arm)
+            if last is None or np.max(np.abs(target - last)) > tolerance_m:
+                changed[arm] = target
+                self._sent[arm] = target.copy()
+        return changed

@@ -114,7 +114,6 @@ class NavigatorNode(Node):
             self._sweep = ArmSweep(end_effectors, self._sweep_config)
         except ArmSweepError as exc:
             raise ParameterValueError(f"arm sweep: {exc}") from exc
-        self._sweep_sent: dict = {}
         self._config = config
         self.navigator = Navigator(self.guide, config)
         self._throttle = KeyedThrottle(2.0)
@@ -302,7 +301,6 @@ class NavigatorNode(Node):
             self.navigator = Navigator(self.guide, self._config)
             self.navigator.start(self._now(), self._pose)
             self._sweep = ArmSweep(self._end_effectors, self._sweep_config)
-            self._sweep_sent = {}
         except NavigatorError as exc:
             response.success, response.message = False, str(exc)
             return response
@@ -360,20 +358,16 @@ class NavigatorNode(Node):
     def _publish_sweep(self, exploring: bool) -> None:
         """The arms' equilibrium targets: swept while exploring, else held (sent on change)."""
         try:
-            targets = self._sweep.targets(self._now(), exploring)
+            targets = self._sweep.new_targets(self._now(), exploring)
         except ArmSweepError as exc:
             self._warn("sweep", f"arm sweep: {exc}")
             return
         for arm, target in targets.items():
-            if arm in self._sweep_sent and all(
-                    abs(a - b) < 1e-4 for a, b in zip(target, self._sweep_sent[arm])):
-                continue
             msg = PointStamped()
             msg.header.stamp = self.get_clock().now().to_msg()
             msg.header.frame_id = self._p["base_frame_id"]
             msg.point.x, msg.point.y, msg.point.z = (float(v) for v in target)
             self._equilibrium_pubs[arm].publish(msg)
-            self._sweep_sent[arm] = [float(v) for v in target]
 
     def _publish_stall(self, contact) -> None:
         """A stall bump as a contact event (source "stall"), for the planner node to insert."""
