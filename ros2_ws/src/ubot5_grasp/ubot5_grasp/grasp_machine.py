@@ -616,14 +616,8 @@ class GraspMachine:
             self._probe[arm].tangent = (self._deflection_tangent(arm) if inward is None
                                         else np.cross(Z_AXIS, inward))
         shift = self._balancing_shift(left, right)
-        self._relax = {}
-        for arm in ARMS:
-            a = self._sense[arm]
-            self._relax[arm] = a.equilibrium_m + shift
-            self._glides[arm] = _Glide(a.equilibrium_m.copy(), self._relax[arm],
-                                       self.settings.probe_speed_m_s, t_s)
-        self._relax_start = t_s
-        self._relaxed_at = None
+        self._glide_equilibria_to({arm: self._sense[arm].equilibrium_m + shift for arm in ARMS},
+                                  t_s)
 
     @staticmethod
     def _balancing_shift(left: ArmSense, right: ArmSense) -> np.ndarray:
@@ -659,12 +653,18 @@ class GraspMachine:
     def _begin_relax(self, t_s: float) -> None:
         """Move each equilibrium along its push axis to the end-effector's measured rest: the
         tangential spring pull goes to zero, the pressing (normal) part stays."""
-        self._relax = {}
+        targets = {}
         for arm in ARMS:
             a, t = self._sense[arm], self._probe[arm].tangent
-            target = a.equilibrium_m + float((a.endpoint_m - a.equilibrium_m) @ t) * t
-            self._relax[arm] = target
-            self._glides[arm] = _Glide(a.equilibrium_m.copy(), target,
+            targets[arm] = a.equilibrium_m + float((a.endpoint_m - a.equilibrium_m) @ t) * t
+        self._glide_equilibria_to(targets, t_s)
+
+    def _glide_equilibria_to(self, targets: dict, t_s: float) -> None:
+        """Before a push: both equilibria glide to `targets` [m] (`_run_relax` then waits
+        for them and issues the push)."""
+        self._relax = targets
+        for arm in ARMS:
+            self._glides[arm] = _Glide(self._sense[arm].equilibrium_m.copy(), targets[arm],
                                        self.settings.probe_speed_m_s, t_s)
         self._relax_start = t_s
         self._relaxed_at = None
