@@ -9,6 +9,7 @@ import os
 import random
 import signal
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -36,15 +37,22 @@ class Probe:
         self.executor.add_node(self.node)
         self._messages: dict[str, list] = {}
         self._lock = threading.Lock()
+        self.callback_errors: list[str] = []
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self):
+        """Spin until the context shuts down. A callback that raises (rclpy re-raises it from
+        spin_once) is reported and spinning goes on: one bad callback must not silence every
+        later test's subscriptions."""
         while self.context.ok():
             try:
                 self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # context shut down while spinning
-                return
+            except Exception as exc:
+                if not self.context.ok():
+                    return
+                self.callback_errors.append(repr(exc))
+                print(f"[probe] a callback raised, spinning on: {exc!r}", file=sys.stderr)
 
     def subscribe(self, msg_type, topic: str, qos=qos_profile_sensor_data, keep: int = 2000):
         """Collect `topic` from now on; subscribing again only clears what was collected."""
@@ -77,7 +85,10 @@ class Probe:
             if len(msgs) >= count:
                 return msgs
             time.sleep(0.02)
-        raise AssertionError(f"fewer than {count} messages on {topic} within {timeout_s} s")
+        errors = f"; the probe's callbacks raised: {self.callback_errors[-3:]}" \
+            if self.callback_errors else ""
+        raise AssertionError(f"fewer than {count} messages on {topic} within {timeout_s} s"
+                             f"{errors}")
 
     def call(self, srv_type, name: str, request, timeout_s: float = 10.0):
         client = self.node.create_client(srv_type, name)

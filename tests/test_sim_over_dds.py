@@ -20,9 +20,12 @@ def test_joint_states_have_eleven_joints_at_rate(sim, probe):
     assert len(last.name) == 11
     assert len(last.position) == 11 and len(last.velocity) == 11
     assert set(RIGHT_ARM) <= set(last.name)
-    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in msgs[-50:]]
-    period = np.median(np.diff(stamps))
-    assert abs(period - 0.002) < 1e-4, f"median stamp period {period * 1000:.3f} ms, want 2 ms"
+    # Best-effort sensor data: a busy test machine drops some, so the stamps, not the arrival
+    # rate, say the simulator's period: every gap a whole number of 2 ms steps, the least 2 ms.
+    stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in msgs[-50:]])
+    steps = np.diff(stamps) / 0.002
+    assert np.all(np.abs(steps - np.round(steps)) < 0.05), f"stamp gaps {np.diff(stamps)} s"
+    assert np.min(np.round(steps)) == 1, f"least stamp gap {np.min(np.diff(stamps))} s, want 2 ms"
     currents = probe.wait_for("/motor_currents", count=5)[-1]
     assert len(currents.effort) == 11 and list(currents.name) == list(last.name)
 
