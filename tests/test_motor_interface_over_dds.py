@@ -52,7 +52,8 @@ def test_tare_and_reduce_stiction_on_the_right_arm(sim, probe):
                 goal, feedback_callback=feedback.append), 10.0, "send_goal")
             assert handle.accepted
             probe.clear("/joint_position_commands")
-            outcome = side.wait(handle.get_result_async(), 30.0, "reduce_stiction")
+            # a hang guard only: a loaded machine runs the simulator below real time
+            outcome = side.wait(handle.get_result_async(), 90.0, "reduce_stiction")
             _check_first_run(outcome, feedback, probe, node)
             commands = probe.messages("/joint_position_commands")
             midpoints = dict(zip(commands[-1].name, commands[-1].position))

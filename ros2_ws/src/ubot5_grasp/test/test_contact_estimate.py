@@ -20,7 +20,8 @@ def _on_circle(theta):
 
 
 def _angle_between_deg(a, b):
-    return math.degrees(math.acos(float(np.clip(a @ b, -1.0, 1.0))))
+    """[deg], accurate near 0 (acos of a dot product near 1 resolves only ~1e-6 deg)."""
+    return math.degrees(math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b)))
 
 
 def test_synthetic_probe_mean_of_the_extremes_gives_the_contact_and_normal():
