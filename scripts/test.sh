@@ -17,5 +17,5 @@ echo "[test] ruff check"
 ruff check .
 
 echo "[test] pytest (unit + integration over DDS, ROS_DOMAIN_ID=$ROS_DOMAIN_ID)"
-mapfile -t unit_dirs < <(ls -d ros2_ws/src/*/test tools/*/test urdf/test 2>/dev/null)
+mapfile -t unit_dirs < <(ls -d ros2_ws/src/*/test tools/*/test urdf/test experiments/test 2>/dev/null)
 python -m pytest -q "${unit_dirs[@]}" tests "$@"

@@ -86,7 +86,19 @@ def _cell(value) -> str:
     return str(value)
 
 
+def strict_json_value(value):
+    """`value` with every non-finite float (a metric with no samples: NaN) as None, so the
+    file is JSON that strict parsers read (json.dumps writes a bare NaN otherwise)."""
+    if isinstance(value, dict):
+        return {k: strict_json_value(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json_value(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def write_json(path: Path, name: str, seed: int, metrics: dict) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"experiment": name, "seed": seed, "metrics": metrics}, indent=2)
-                    + "\n")
+    document = strict_json_value({"experiment": name, "seed": seed, "metrics": metrics})
+    path.write_text(json.dumps(document, indent=2, allow_nan=False) + "\n")
