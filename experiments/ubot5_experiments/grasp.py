@@ -15,9 +15,10 @@ robot propped up by the pedestal is not balancing: no success). `--load-model
 payload|feedforward|off`: how the sensed load enters the balance controller (default
 payload: a point mass at the hands in its model; see `grasp_balance_harness`).
 `--clearance-m`: where the balancing robot stands, its torso's front to the pedestal with the
-bucket where the goal says (default 0.07 m; the stand's geometry leaves 0.03 m); from there it
-places itself (`--no-placement`: it does not; `--target-ahead-m`: where the object's centre
-should end up, level, ahead of the axle; see `grasp_placement`). Pass
+bucket where the goal says (default 0.07 m; the stand's geometry leaves 0.03 m), and it grasps
+from there; `--placement` makes it place itself first (`--target-ahead-m`: where the object's
+centre should end up, level, ahead of the axle; see `grasp_placement`; off by default: it
+measured more falls and pedestal contacts than none, see the README). Pass
 `--json results/grasp_balance.json --plots results/grasp_balance` to keep the stand-mode
 results.
 """
@@ -61,7 +62,7 @@ class _Task:
     balance: bool = False
     load_model: str = "payload"
     pedestal_clearance_m: float | None = None
-    placement: bool = True
+    placement: bool = False
     target_ahead_m: float | None = None
 
 
@@ -74,8 +75,9 @@ def _extra_args(extra):
                         help="balancing: torso front to pedestal [m] with the bucket where "
                              "the goal says (default grasp_balance_harness."
                              "PEDESTAL_CLEARANCE_M; the stand's geometry: 0.03)")
-    parser.add_argument("--no-placement", action="store_true",
-                        help="balancing: grasp from where the robot stands (no self-placement)")
+    parser.add_argument("--placement", action="store_true",
+                        help="balancing: place itself from a first probe before the grasp "
+                             "(default: grasp from where the robot stands)")
     parser.add_argument("--target-ahead-m", type=float, default=None,
                         help="balancing: self-placement target, the object's centre this far "
                              "ahead of the axle, level [m] (default ubot5_grasp.self_placement."
@@ -220,7 +222,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     extra = _extra_args(options.extra)
     if extra.balance:
         return _run_balancing(options, progress, specs, gains_path, extra.load_model,
-                              extra.clearance_m, not extra.no_placement, extra.target_ahead_m)
+                              extra.clearance_m, extra.placement, extra.target_ahead_m)
     progress.log(f"{trials} trials on robot seed {options.seed}, {options.jobs} job(s); gains "
                  f"{gains_path or 'nominal'}")
     tasks = [_Task(options.seed, i, spec, gains_path) for i, spec in enumerate(specs)]
@@ -321,7 +323,7 @@ PLACEMENT_DRIVE_M = 0.005  # a self-placement that moved the robot more than thi
 
 
 def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m=None,
-                   placement=True, target_ahead_m=None):
+                   placement=False, target_ahead_m=None):
     """The standard bucket at the drawn offsets, grasped while balancing."""
     from ubot5_experiments.grasp_balance_harness import PEDESTAL_CLEARANCE_M
     from ubot5_experiments.grasp_harness import BucketSpec
