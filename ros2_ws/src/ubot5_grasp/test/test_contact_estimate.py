@@ -20,7 +20,9 @@ def _on_circle(theta):
 
 
 def _angle_between_deg(a, b):
-    return math.degrees(math.acos(float(np.clip(a @ b, -1.0, 1.0))))
+    # atan2 of |a x b| and a . b: acos near 1 resolves no better than ~1e-6 deg, the
+    # tolerance the tests below ask for.
+    return math.degrees(math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b)))
 
 
 def test_synthetic_probe_mean_of_the_extremes_gives_the_contact_and_normal():
