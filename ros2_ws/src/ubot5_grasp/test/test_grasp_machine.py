@@ -516,3 +516,45 @@ def test_the_node_yaml_sets_every_grasp_setting_validly():
     values = {n: p[n] for n in names}
     values["default_center_m"] = tuple(values["default_center_m"])
     GraspSettings(**values)  # raises on a value out of range
+
+
+@pytest.mark.parametrize("preload_m", [0.006, 0.0])
+def test_a_push_preload_backs_the_springs_off_before_the_pushes(preload_m):
+    """push_preload_m: before a probe's first push both equilibria back off along the probe
+    directions until the springs press only that far into the surface, so every push of the
+    probe starts from that smaller normal force (friction drag and couple on the object
+    shrink); the chord between the recorded positions stays usable. 0 (the default): the
+    pushes press with the probe's deflection (12 mm)."""
+    plant = FakeArms(np.array([0.26, 0.0]), rho=0.14, mu=0.8)
+    machine = GraspMachine(GraspSettings(hold_s=0.5, push_preload_m=preload_m))
+    machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
+    normal_n = {arm: [] for arm in ARMS}  # the spring's normal force as each push starts [N]
+    rows = []
+
+    def on_step(t, out):
+        for arm, order in out.orders.items():
+            if order.push is not None:
+                a = plant.arms[arm]
+                inward = np.r_[plant.center - a["x"][:2], 0.0]
+                inward /= np.linalg.norm(inward)
+                normal_n[arm].append(float(K * (a["e"] - a["x"]) @ inward))
+        if out.record is not None:
+            rows.append(out.record)
+
+    _, outputs = run(machine, plant, 200.0, on_step=on_step)
+    outcome = outputs[-1].outcome
+    assert outcome is not None and outcome.success, outcome
+    expected_n = K * (preload_m or GraspSettings().probe_deflection_m)
+    for arm in ARMS:
+        assert len(normal_n[arm]) >= 3
+        assert normal_n[arm] == pytest.approx([expected_n] * len(normal_n[arm]), abs=0.25)
+    for r in rows:
+        assert all(c.spread_m >= GraspSettings().min_chord_m for c in r.contacts)
+        assert max(true_theta_error_deg(plant, r)) < 3.0
+
+
+def test_a_push_preload_deeper_than_the_probe_is_refused():
+    with pytest.raises(GraspSettingsError):
+        GraspSettings(push_preload_m=0.02)
+    with pytest.raises(GraspSettingsError):
+        GraspSettings(push_preload_m=-0.001)

@@ -29,7 +29,9 @@ push           `push_count` tangential pushes (ramped up and down), alternating 
                push ramps up from zero tangential spring pull; "balance" perpendicular to
                the line between the end-effectors (equal, antiparallel), after both
                equilibria shifted together so that the springs' sensed forces on the object
-               sum to zero
+               sum to zero. `push_preload_m` > 0: before the first push the equilibria
+               back off along the probe directions until the springs press only that far
+               into the surface (a smaller normal force while pushing)
 (estimate)     contact = mean of the recorded positions, inward normal = from it to the
                equilibrium; theta_1 (left), theta_2 (right), epsilon: a Table 6.1 row
 retract        equilibria back toward the probe starts (compliant)
@@ -375,6 +377,7 @@ class GraspMachine:
         self._relax: dict | None = None  # equilibrium targets while relaxing before a push
         self._relax_start = 0.0
         self._relaxed_at: float | None = None
+        self._after_glide = None  # what follows the glide before a push
         self._settle_start = None
         self._mode_wanted: str | None = None
         self._last_estimates: tuple | None = None
@@ -566,7 +569,27 @@ class GraspMachine:
             p.push_n = self.settings.push_force_n
             p.settled_m = self._sense[arm].endpoint_m.copy()
             p.settled = []
-        self._start_push(t_s)
+        targets = self._unloaded_equilibria()
+        if targets is None:
+            self._start_push(t_s)
+        else:  # the pushes start once the equilibria have backed off to the push preload
+            self._glide_equilibria_to(targets, t_s, then=self._start_push)
+
+    def _unloaded_equilibria(self) -> dict | None:
+        """`push_preload_m` > 0: equilibria backed off along each probe direction so that the
+        spring presses only that far into the surface during the pushes (a smaller normal
+        force: less friction drag on the object and a smaller couple of the two opposite
+        pushes) [m]; None when no arm presses deeper than that."""
+        preload = self.settings.push_preload_m
+        if preload <= 0:
+            return None
+        targets, backed = {}, False
+        for arm in ARMS:
+            eq = np.asarray(self._sense[arm].equilibrium_m, dtype=float)
+            back = self._probe_deflection(arm, self._sense) - preload
+            targets[arm] = eq - max(0.0, back) * self._probe[arm].direction
+            backed = backed or back > 0
+        return targets if backed else None
 
     def _deflection_tangent(self, arm: str) -> np.ndarray:
         a = self._sense[arm]
@@ -659,10 +682,11 @@ class GraspMachine:
             targets[arm] = a.equilibrium_m + float((a.endpoint_m - a.equilibrium_m) @ t) * t
         self._glide_equilibria_to(targets, t_s)
 
-    def _glide_equilibria_to(self, targets: dict, t_s: float) -> None:
+    def _glide_equilibria_to(self, targets: dict, t_s: float, then=None) -> None:
         """Before a push: both equilibria glide to `targets` [m] (`_run_relax` then waits
-        for them and issues the push)."""
+        for them and calls `then(t_s)`, by default issuing the push)."""
         self._relax = targets
+        self._after_glide = then or self._issue_push
         for arm in ARMS:
             self._glides[arm] = _Glide(self._sense[arm].equilibrium_m.copy(), targets[arm],
                                        self.settings.probe_speed_m_s, t_s)
@@ -678,9 +702,10 @@ class GraspMachine:
             if self._relaxed_at is None:
                 self._relaxed_at = t_s
             if t_s - self._relaxed_at >= s.push_settle_s:
+                then, self._after_glide = self._after_glide, None
                 self._relax = None
                 self._glides = {}
-                self._issue_push(t_s)
+                then(t_s)
         elif t_s - self._relax_start > s.push_timeout_s:
             self._fail(t_s, REASON_LIMITS, "the equilibria did not relax before a push")
 

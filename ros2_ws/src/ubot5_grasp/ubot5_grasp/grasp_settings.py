@@ -40,6 +40,11 @@ class GraspSettings:
     push_hold_s: float = 0.0
     push_settle_s: float = 0.3
     push_count: int = 3  # positions recorded after the last two
+    # Inward deflection the springs hold into the surface during the pushes [m]: before the
+    # first push the equilibria back off along the probe directions to it (a smaller pressing
+    # force N: the friction drag 2 mu N and the couple 2 R mu N of the two opposite pushes
+    # shrink, and so does the chord). 0: the probe's deflection as it ended.
+    push_preload_m: float = 0.0
     # How the pushes of a probe are directed: "direct" (the thesis's: perpendicular to the
     # present deflection, at once against the pull the last push left), "tangent" (along the
     # tangent of the object as estimated: the circle fitted to the last contacts, else the
@@ -98,6 +103,7 @@ class GraspSettings:
                     "approach_timeout_s", "push_timeout_s", "lift_timeout_s")
         non_negative = ("push_force_max_n", "min_chord_m", "approach_clearance_m", "settle_s",
                         "push_force_n", "push_hold_s", "push_settle_s", "sphere_radius_m",
+                        "push_preload_m",
                         "max_extra_lift_m", "hold_s", "grasp_height_fraction",
                         "lift_takeup_speed_m_s", "liftoff_rise_m")
         for f in fields(self):
@@ -118,6 +124,8 @@ class GraspSettings:
             raise GraspSettingsError("max_extra_pushes must be >= 0")
         if self.push_force_max_n < self.push_force_n:
             raise GraspSettingsError("push_force_max_n must be >= push_force_n")
+        if self.push_preload_m > self.probe_deflection_m:
+            raise GraspSettingsError("push_preload_m must not exceed probe_deflection_m")
         if self.push_count < 2:
             raise GraspSettingsError("push_count must be >= 2 (positions after the last two)")
         if self.max_probes < 1:
@@ -159,6 +167,8 @@ DESCRIPTIONS = {
     "push_settle_s": ("rest after each push before recording [s]", 0.0, 5.0),
     "push_count": ("tangential pushes per probe (positions recorded after the last two)",
                    2, 10),
+    "push_preload_m": ("inward spring deflection held during the pushes: the equilibria back "
+                       "off to it first (0: as probed) [m]", 0.0, 0.1),
     "push_reversal": ("push directions: direct (perpendicular to the deflection), tangent "
                       "(of the estimated object), relax (tangent, reversing pushes from zero "
                       "spring pull) or balance (antiparallel, springs' net force zeroed first)",
