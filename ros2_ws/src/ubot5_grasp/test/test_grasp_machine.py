@@ -22,6 +22,9 @@ from ubot5_grasp.wrench_residual import epsilon
 DT = 0.01
 K = 250.0  # spring stiffness [N/m]
 LAG_TIME_CONSTANT_S = 0.6
+# The earlier default pushes (6 N, up to 7.5 N, pressing with the probe's full 12 mm
+# deflection), which the tests of the push directions below were written for.
+FULL_PRESS = dict(push_force_n=6.0, push_force_max_n=7.5, push_preload_m=0.0)
 
 
 class FakeArms:
@@ -379,7 +382,7 @@ def test_two_pushes_per_probe_record_the_positions_after_the_first_and_second():
     probe instead of the thesis's two; the chord between the positions after the 1st and 2nd
     push."""
     plant = FakeArms(np.array([0.28, 0.02]), rho=0.14, mu=0.5)
-    machine = GraspMachine(GraspSettings(hold_s=0.5, push_count=2))
+    machine = GraspMachine(GraspSettings(hold_s=0.5, push_count=2, **FULL_PRESS))
     machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
     directions = {arm: [] for arm in ARMS}
     rows = []
@@ -411,7 +414,7 @@ def test_relaxed_reversing_pushes_start_from_zero_tangential_spring_pull(reversa
     perpendicular to the deflection the last push left, which tilts the reversing push out
     of the surface (it unloads the contact)."""
     plant = FakeArms(np.array([0.26, 0.0]), rho=0.14, mu=0.8)
-    machine = GraspMachine(GraspSettings(hold_s=0.5, push_reversal=reversal))
+    machine = GraspMachine(GraspSettings(hold_s=0.5, push_reversal=reversal, **FULL_PRESS))
     machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
     pushes = {arm: [] for arm in ARMS}  # (outward part of the push, tangential spring pull)
 
@@ -467,7 +470,7 @@ def test_tangent_pushes_follow_the_estimated_object_without_relaxing():
     goal's centre on the first probe, here the true one): no push points out of the
     object, and a reversing push still starts against the pull the last push left."""
     plant = FakeArms(np.array([0.26, 0.0]), rho=0.14, mu=0.8)
-    machine = GraspMachine(GraspSettings(hold_s=0.5, push_reversal="tangent"))
+    machine = GraspMachine(GraspSettings(hold_s=0.5, push_reversal="tangent", **FULL_PRESS))
     machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
     seen, outcome = _pushes_seen(plant, machine)
     assert outcome is not None and outcome.success, outcome
@@ -487,7 +490,7 @@ def test_balanced_pushes_cancel_and_leave_less_net_spring_force_than_direct_ones
     seen = {}
     for reversal in ("balance", "direct"):
         plant = FakeArms(np.array([0.29, 0.03]), rho=0.14, mu=0.8)
-        machine = GraspMachine(GraspSettings(hold_s=0.5, push_reversal=reversal))
+        machine = GraspMachine(GraspSettings(hold_s=0.5, push_reversal=reversal, **FULL_PRESS))
         machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
         seen[reversal], outcome = _pushes_seen(plant, machine)
         assert outcome is not None and outcome.success, (reversal, outcome)
@@ -518,15 +521,21 @@ def test_the_node_yaml_sets_every_grasp_setting_validly():
     GraspSettings(**values)  # raises on a value out of range
 
 
-@pytest.mark.parametrize("preload_m", [0.006, 0.0])
-def test_a_push_preload_backs_the_springs_off_before_the_pushes(preload_m):
-    """push_preload_m: before a probe's first push both equilibria back off along the probe
-    directions until the springs press only that far into the surface, so every push of the
-    probe starts from that smaller normal force (friction drag and couple on the object
-    shrink); the chord between the recorded positions stays usable. 0 (the default): the
-    pushes press with the probe's deflection (12 mm)."""
+@pytest.mark.parametrize("press", [
+    dict(push_preload_m=0.006),
+    dict(push_preload_m=0.006, push_force_n=3.0, push_force_max_n=4.0),
+    FULL_PRESS,
+])
+def test_a_push_preload_backs_the_springs_off_before_the_pushes(press):
+    """push_preload_m 6 mm (with 6 N or 3 N pushes): before a probe's first push both
+    equilibria back off along the probe directions until the springs press only that far
+    into the surface, so every push of the probe starts from that smaller normal force
+    (friction drag and couple on the object shrink); the chord between the recorded
+    positions stays usable. 0: the pushes press with the probe's deflection (12 mm)."""
     plant = FakeArms(np.array([0.26, 0.0]), rho=0.14, mu=0.8)
-    machine = GraspMachine(GraspSettings(hold_s=0.5, push_preload_m=preload_m))
+    settings = GraspSettings(hold_s=0.5, **press)
+    preload_m = settings.push_preload_m
+    machine = GraspMachine(settings)
     machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
     normal_n = {arm: [] for arm in ARMS}  # the spring's normal force as each push starts [N]
     rows = []
