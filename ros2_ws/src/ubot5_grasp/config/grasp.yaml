@@ -24,7 +24,7 @@ grasp:
     push_hold_s: 0.0
     push_settle_s: 0.3
     push_count: 3                # recorded after the 2nd and 3rd (as the thesis); 2: 1st, 2nd
-    push_preload_m: 0.0          # inward deflection held while pushing (0: as probed) [m]
+    push_preload_m: 0.006        # inward deflection held while pushing (0: as probed) [m]
     push_reversal: direct        # or tangent, relax, balance (README: "When the bucket moves")
     normal_source: chord
     min_chord_m: 0.01

@@ -44,7 +44,7 @@ class GraspSettings:
     # first push the equilibria back off along the probe directions to it (a smaller pressing
     # force N: the friction drag 2 mu N and the couple 2 R mu N of the two opposite pushes
     # shrink, and so does the chord). 0: the probe's deflection as it ended.
-    push_preload_m: float = 0.0
+    push_preload_m: float = 0.006
     # How the pushes of a probe are directed: "direct" (the thesis's: perpendicular to the
     # present deflection, at once against the pull the last push left), "tangent" (along the
     # tangent of the object as estimated: the circle fitted to the last contacts, else the
