@@ -48,7 +48,7 @@ def _trial(args):
     import sys
 
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    maze_seed, time_limit_s, plots_dir, animate, balance, navigator, compliance = args
+    maze_seed, time_limit_s, plots_dir, animate, balance, navigator, compliance, trial = args
     from pathlib import Path
 
     from ubot5_planner.occupancy_grid import GridGeometry
@@ -58,7 +58,7 @@ def _trial(args):
     from ubot5_experiments.maze.pictures import trial_animation, trial_figure
 
     settings = TrialSettings(time_limit_s=time_limit_s, balance=balance, navigator=navigator,
-                             compliance=compliance)
+                             compliance=compliance, **trial)
 
     def report(now, state, bumps):
         print(f"  maze {maze_seed}: t = {now:.0f} s, {state}, {bumps} bumps", file=sys.stderr,
@@ -83,6 +83,7 @@ def _trial(args):
                "peak_contact_force_n": result.peak_contact_force_n,
                "peak_contact_force_10ms_n": result.peak_contact_force_10ms_n,
                "peak_force_context": result.peak_force_context,
+               "touch_episodes": result.touch_episodes,
                "odometry_error_m": result.odometry_error_m,
                "solve_ms_median": result.solve_ms_median, "message": result.message,
                "falls": result.falls,
@@ -101,6 +102,9 @@ def _extra_args(extra):
                         help="a NavigatorConfig field to change (repeatable; for A/B runs)")
     parser.add_argument("--compliance", action="append", default=[], metavar="FIELD=VALUE",
                         help="a ComplianceConfig field to change (repeatable; for A/B runs)")
+    parser.add_argument("--trial", action="append", default=[], metavar="FIELD=VALUE",
+                        help="a numeric TrialSettings field to change (repeatable; e.g. "
+                             "rearm_detector=0, contact_on_threshold_n=3)")
     args, unknown = parser.parse_known_args(list(extra))
     if unknown:
         raise SystemExit(f"maze: unknown options {unknown}")
@@ -108,11 +112,28 @@ def _extra_args(extra):
         args.mazes = [int(k) for k in args.mazes.split(",") if k.strip()]
         args.navigator = _overrides(args.navigator)
         args.compliance = _overrides(args.compliance)
+        args.trial = _trial_overrides(args.trial)
     except ValueError as exc:
         raise SystemExit(f"maze: {exc}") from exc
     if any(k < 0 for k in args.mazes):
         raise SystemExit("maze: --mazes takes indices >= 0")
     return args
+
+
+def _trial_overrides(items) -> dict:
+    """FIELD=VALUE strings for TrialSettings' numeric fields (bool fields take 0 / 1)."""
+    from dataclasses import fields
+
+    from ubot5_experiments.maze.closed_loop import TrialSettings
+
+    kinds = {f.name: f.type for f in fields(TrialSettings)
+             if f.type in ("bool", "int", "float")}
+    out = {}
+    for name, value in _overrides(items).items():
+        if name not in kinds or isinstance(value, tuple):
+            raise ValueError(f"--trial takes one of {sorted(kinds)} with one value, got {name!r}")
+        out[name] = {"bool": bool, "int": int, "float": float}[kinds[name]](value)
+    return out
 
 
 def _overrides(items) -> dict:
@@ -139,8 +160,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     time_limit = QUICK_TIME_LIMIT_S if options.quick else TIME_LIMIT_S
     seeds = [1000 * options.seed + k for k in indices]
     plots = options.plots_dir
-    tasks = [(s, time_limit, str(plots), k == 0, balance, extra.navigator, extra.compliance)
-             for k, s in enumerate(seeds)]
+    tasks = [(s, time_limit, str(plots), k == 0, balance, extra.navigator, extra.compliance,
+              extra.trial) for k, s in enumerate(seeds)]
     progress.log(f"maze: {trials} mazes, {'balancing' if balance else 'drive mode'}")
     results = []
     plots.mkdir(parents=True, exist_ok=True)
@@ -184,6 +205,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "falls": int(sum(r["falls"] for r in results)),
         "leaning_on_a_wall": sum(r["state"] == "leaning on a wall" for r in results),
         "navigator_overrides": extra.navigator, "compliance_overrides": extra.compliance,
+        "trial_overrides": extra.trial,
     }
     rows = [(r["seed"], "yes" if r["success"] else r["state"], f"{r['time_s']:.0f}",
              f"{r['path_ratio']:.2f}", r["bumps"], r["body_collisions"],

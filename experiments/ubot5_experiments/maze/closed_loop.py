@@ -34,6 +34,10 @@ END_EFFECTORS = ("left_end_effector", "right_end_effector")
 # Contact forces are scored as in the compliance issue (5): the true end-effector/wall normal
 # force at every physics step, unfiltered; its 10 ms average is reported beside it.
 FORCE_WINDOW_SAMPLES = int(round(0.01 * PHYSICS_RATE_HZ))
+# An end-effector's contact episode ends after this long without force [s]; episodes peaking
+# below EPISODE_LOG_MIN_N are not logged (grazes).
+EPISODE_GAP_S = 0.02
+EPISODE_LOG_MIN_N = 3.0
 
 
 @dataclass
@@ -47,6 +51,10 @@ class TrialSettings:
     contact_on_threshold_n: float = 2.0
     contact_off_threshold_n: float = 1.0
     contact_min_interval_s: float = 0.3
+    # Re-arm the contact detector each time the navigator drives on after a re-plan, from the
+    # force each arm senses then (an arm held off its equilibrium by joint friction after a
+    # bump would otherwise stay "in contact" and hide the next wall; ContactDetector.rearm)
+    rearm_detector: bool = True
     settle_s: float = 1.5
     grid_cells: int = 75
     snapshot_period_s: float = 1.0
@@ -86,6 +94,7 @@ class TrialResult:
     final_path: np.ndarray | None = None
     message: str = ""
     falls: int = 0
+    touch_episodes: list = field(default_factory=list)  # end-effector contacts >= 3 N
 
     @property
     def path_ratio(self) -> float:
@@ -118,6 +127,10 @@ class TruthRecorder:
         self._in_collision = False
         self.collision_events = 0
         self.episodes: list[dict] = []  # one per body-collision episode, for the analysis
+        # one per end-effector contact episode peaking >= EPISODE_LOG_MIN_N (what made it)
+        self.touch_episodes: list[dict] = []
+        self._touch_open: dict[str, dict] = {}
+        self._steps = 0
         self.context = lambda: {}  # what the robot was doing (set by the trial loop)
 
     def _xy(self):
@@ -130,15 +143,19 @@ class TruthRecorder:
             self.path.append(xy)
         body = False
         touch = dict.fromkeys(END_EFFECTORS, 0.0)
+        normals = {}
         hits = []
-        for link, position, _, force in self._sim.world.contacts_with_robot():
+        for link, position, normal, force in self._sim.world.contacts_with_robot():
             if link in END_EFFECTORS:
                 touch[link] += float(force)
+                normals[link] = normals.get(link, 0.0) + float(force) * np.asarray(normal)
             elif force > 0.0:
                 body = True
                 self.collision_links[link] = self.collision_links.get(link, 0) + 1
                 hits.append((link, position, float(force)))
+        self._steps += 1
         for name, force in touch.items():
+            self._touch_episode(name, force, normals.get(name))
             recent = self._recent[name]
             recent.append(force)
             del recent[0]
@@ -156,6 +173,55 @@ class TruthRecorder:
             episode["peak_force_n"] = max(episode["peak_force_n"], max(f for *_, f in hits))
             episode["links"] = sorted(set(episode["links"]) | {h[0] for h in hits})
         self._in_collision = body
+
+    def _touch_episode(self, name: str, force: float, normal_world, final: bool = False
+                       ) -> None:
+        """Track one end-effector's contact episodes: at the onset and at the peak the
+        navigator's state and speeds, the end-effector's approach speed along the contact
+        normal (world, the walls stand still) and its speed relative to the base along it
+        (the arm yielding: ~ the approach speed; stuck: ~0)."""
+        now = self._steps / PHYSICS_RATE_HZ
+        episode = self._touch_open.get(name)
+        if episode is not None and force <= 0.0 and (
+                final or now - episode["_last_s"] > EPISODE_GAP_S):
+            del self._touch_open[name]
+            episode["duration_s"] = round(episode.pop("_last_s") - episode.pop("_start_s"), 3)
+            episode["impulse_n_s"] = round(episode["impulse_n_s"], 4)
+            if episode["peak_force_n"] >= EPISODE_LOG_MIN_N:
+                self.touch_episodes.append(episode)
+            episode = None
+        if force <= 0.0:
+            return
+        if episode is None:
+            episode = {"link": name, "onset": self._kinematics(name, normal_world),
+                       "peak_force_n": 0.0, "impulse_n_s": 0.0, "_start_s": now}
+            self._touch_open[name] = episode
+        episode["_last_s"] = now
+        episode["impulse_n_s"] += force / PHYSICS_RATE_HZ
+        if force > episode["peak_force_n"]:
+            episode["peak_force_n"] = round(force, 2)
+            episode["peak"] = self._kinematics(name, normal_world)
+            episode["peak"]["after_onset_s"] = round(now - episode["_start_s"], 3)
+
+    def finish_touch_episodes(self) -> list[dict]:
+        """The logged episodes, those still in contact at the end included."""
+        for name in list(self._touch_open):
+            self._touch_episode(name, 0.0, None, final=True)
+        return self.touch_episodes
+
+    def _kinematics(self, name: str, normal_world) -> dict:
+        world = self._sim.world
+        n = np.asarray(normal_world, dtype=float)
+        n = n / max(np.linalg.norm(n), 1e-12)  # into the robot
+        v_link = world.link_velocity(name)
+        v_base, w_base = world.base_velocity()
+        link, _ = world.link_pose(name)
+        base, _ = world.base_pose()
+        v_rel = v_link - v_base - np.cross(w_base, link - base)
+        rot = world.rotation_world_from_base()
+        return {**self.context(), "approach_m_s": round(float(-v_link @ n), 4),
+                "yield_m_s": round(float(v_rel @ n), 4),
+                "normal_base": [round(float(v), 2) for v in rot.T @ n]}
 
     def _episode(self, xy, hits) -> dict:
         """Where the body touched, in the robot's frame (x ahead, y left of base_link)."""
@@ -235,7 +301,11 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         truth.context = lambda: {
             "time_s": round(sim.time_s - t0, 2), "state": navigator.state,
             "bumps": navigator.stats.bumps, "linear_m_s": round(navigator._linear.value, 3),
-            "angular_rad_s": round(navigator._angular.value, 3)}
+            "angular_rad_s": round(navigator._angular.value, 3),
+            "sensed_n": {arm: round(f, 2) for arm, f in sensed_n.items()},
+            "detector_on": [arm for arm in arms if detector.in_contact(arm)]}
+        sensed_n = dict.fromkeys(arms, 0.0)  # horizontal spring force each arm senses [N]
+        sensed_vec = {arm: np.zeros(3) for arm in arms}
 
         def pose():
             p = odometry.pose
@@ -262,6 +332,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                     sim.command_positions(cmd.joint_names, cmd.positions_rad)
                 sensed = -np.asarray(cmd.spring_force_n, dtype=float)
                 sensed[2] = 0.0  # horizontal bumps only (the vertical spring carries the arm)
+                sensed_n[arm] = float(np.linalg.norm(sensed))
+                sensed_vec[arm] = sensed
                 event = detector.update(arm, now, sensed, cmd.endpoint_position_m)
                 if event is not None:
                     navigator.on_contact(event.contact_point_m, event.contact_normal, pose(),
@@ -269,6 +341,9 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             if k % nav_every == 0:
                 out = navigator.update(now, pose())
                 base.command_twist(out.linear_m_s, out.angular_rad_s)
+                if out.replanned and settings.rearm_detector:
+                    for arm in arms:
+                        detector.rearm(arm, sensed_vec[arm])
                 if sweep is None and all(c.equilibrium_m is not None for c in arms.values()):
                     sweep = ArmSweep({arm: c.equilibrium_m for arm, c in arms.items()},
                                      sweep_config)
@@ -309,6 +384,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             bumps=navigator.stats.bumps, body_collisions=truth.collision_events,
             body_collision_links=sorted(truth.collision_links),
             body_collision_episodes=truth.episodes,
+            touch_episodes=truth.finish_touch_episodes(),
             peak_contact_force_n=truth.peak_force_n,
             peak_contact_force_10ms_n=truth.peak_force_10ms_n,
             peak_force_context=truth.peak_context,

@@ -11,6 +11,14 @@ force_estimator), so it pushes the end-effector away from the object: the contac
 points from the object into the end-effector, n = f / |f|, and the contact point on the
 sphere's surface is p = c - r n, with c the end-effector (sphere) centre and r its radius
 (0.04 m). All vectors in the frame of `f` and `c` (base_link).
+
+Re-arming. A compliant arm pushed back by a contact can come to rest a few mm off its
+equilibrium, held there by its joints' static friction: its sensed force then stays above
+`off_threshold_n` after the contact is over, the arm stays "in contact" and the next contact
+raises no event. `rearm(arm, baseline_force_n)` ends the contact and measures forces from the
+baseline (the force sensed at rest) until the force falls below `off_threshold_n` by itself
+(the arm back near its equilibrium; the baseline is dropped then). A change toward zero
+force (the arm relaxing toward its equilibrium) is no contact.
 """
 
 from __future__ import annotations
@@ -60,6 +68,7 @@ class ContactDetector:
         self.radius_m = float(radius_m)
         self._in_contact = {arm: False for arm in arms}
         self._last_event_s = {arm: -math.inf for arm in arms}
+        self._baseline_n = {arm: np.zeros(3) for arm in arms}
 
     def in_contact(self, arm: str) -> bool:
         return self._in_contact[arm]
@@ -68,6 +77,19 @@ class ContactDetector:
         for a in ([arm] if arm else list(self._in_contact)):
             self._in_contact[a] = False
             self._last_event_s[a] = -math.inf
+            self._baseline_n[a] = np.zeros(3)
+
+    def rearm(self, arm: str, baseline_force_n) -> None:
+        """End `arm`'s contact and measure its forces from `baseline_force_n` [N] (3,) (the
+        force sensed at rest, no object touching) until the force falls below
+        `off_threshold_n`."""
+        if arm not in self._in_contact:
+            raise ContactDetectorError(f"unknown arm '{arm}'")
+        b = np.asarray(baseline_force_n, dtype=float)
+        if b.shape != (3,) or not np.isfinite(b).all():
+            raise ContactDetectorError("baseline force must be a finite 3-vector")
+        self._in_contact[arm] = False
+        self._baseline_n[arm] = b.copy()
 
     def update(self, arm: str, stamp_s: float, force_n, end_effector_centre_m
                ) -> ContactEvent | None:
@@ -80,12 +102,15 @@ class ContactDetector:
             raise ContactDetectorError("force and centre must be 3-vectors")
         if not (np.isfinite(f).all() and np.isfinite(c).all() and math.isfinite(stamp_s)):
             raise ContactDetectorError("non-finite force, centre or stamp")
+        if math.sqrt(float(f @ f)) < self.off_threshold_n:
+            self._baseline_n[arm] = np.zeros(3)  # back near the equilibrium
+        f = f - self._baseline_n[arm]  # the change a contact makes
         mag = math.sqrt(float(f @ f))
         if self._in_contact[arm]:
             if mag < self.off_threshold_n:
                 self._in_contact[arm] = False
             return None
-        if mag < self.on_threshold_n:
+        if mag < self.on_threshold_n or float((f + self._baseline_n[arm]) @ f) <= 0.0:
             return None
         self._in_contact[arm] = True
         if stamp_s - self._last_event_s[arm] < self.min_interval_s:

@@ -212,6 +212,12 @@ class PyBulletWorld:
                                      computeForwardKinematics=True)
         return np.array(state[4]), np.array(state[5])
 
+    def link_velocity(self, link_name: str) -> np.ndarray:
+        """World linear velocity [m/s] of a link frame (its centre of mass)."""
+        state = self._p.getLinkState(self.robot_id, self.link_index[link_name],
+                                     computeLinkVelocity=True)
+        return np.array(state[6])
+
     def base_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """World position [m] and orientation (x, y, z, w) of the base_link frame (the axle)."""
         com_position, orientation = self._p.getBasePositionAndOrientation(self.robot_id)
