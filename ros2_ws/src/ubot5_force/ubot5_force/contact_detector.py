@@ -18,7 +18,8 @@ equilibrium, held there by its joints' static friction: its sensed force then st
 raises no event. `rearm(arm, baseline_force_n)` ends the contact and measures forces from the
 baseline (the force sensed at rest) until the force falls below `off_threshold_n` by itself
 (the arm back near its equilibrium; the baseline is dropped then). A change toward zero
-force (the arm relaxing toward its equilibrium) is no contact.
+force (the arm relaxing toward its equilibrium) is no contact. An event's force, normal and
+point are those of the change from the baseline.
 """
 
 from __future__ import annotations
