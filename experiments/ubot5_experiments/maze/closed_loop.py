@@ -34,6 +34,11 @@ END_EFFECTORS = ("left_end_effector", "right_end_effector")
 # Contact forces are scored as in the compliance issue (5): the true end-effector/wall normal
 # force at every physics step, unfiltered; its 10 ms average is reported beside it.
 FORCE_WINDOW_SAMPLES = int(round(0.01 * PHYSICS_RATE_HZ))
+# The maze's compliance settings over ComplianceConfig's defaults (TrialSettings.compliance
+# overrides them): the yield bias leans the joints' rest friction compensation backward, so a
+# wall met ahead breaks the arm free at once instead of meeting it held by the joints' static
+# friction (the maze's peak contact force: README, issue 6).
+MAZE_COMPLIANCE = {"yield_bias_n": 2.0}
 # An end-effector's contact episode ends after this long without force [s]; episodes peaking
 # below EPISODE_LOG_MIN_N are not logged (grazes).
 EPISODE_GAP_S = 0.02
@@ -61,7 +66,8 @@ class TrialSettings:
     balance: bool = False  # on two wheels, the balance controller tracking the twist
     navigator: dict = field(default_factory=dict)  # NavigatorConfig fields to change
     posture: dict = field(default_factory=dict)  # joint name -> [rad] over the bumper posture
-    # ComplianceConfig fields to change (e.g. {"yield_bias_n": 2.0}: see the README)
+    # ComplianceConfig fields to change over MAZE_COMPLIANCE (e.g. {"yield_bias_n": 0.0}:
+    # no yield bias; see the README)
     compliance: dict = field(default_factory=dict)
     # ArmSweepConfig fields to change ({"period_s": 0.0}: no sweep); the sweep's equilibrium
     # moves at `sweep_equilibrium_speed_m_s` toward each new target
@@ -273,8 +279,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
     try:
         sim.spawn_walls(list(maze.segments), maze.thickness_m, maze.height_m)
         gains = load_configured_gains("").gains  # as the nodes: installed, else nominal
-        arms = {arm: ArmComplianceController(arm, ComplianceConfig(**settings.compliance),
-                                             gains=gains)
+        compliance = ComplianceConfig(**{**MAZE_COMPLIANCE, **settings.compliance})
+        arms = {arm: ArmComplianceController(arm, compliance, gains=gains)
                 for arm in ("left", "right")}
         index = {name: i for i, name in enumerate(sim.joint_names)}
         arm_idx = {arm: [index[n] for n in ctl.joint_names] for arm, ctl in arms.items()}

@@ -50,6 +50,8 @@ class CrossingSettings:
     # the compliance node's equilibrium speed: the navigator's arm sweep peaks at 0.11 m/s
     # (the in-process experiment's TrialSettings.sweep_equilibrium_speed_m_s)
     equilibrium_speed_m_s: float = 0.15
+    # the compliance node's yield bias [N] (the in-process experiment's MAZE_COMPLIANCE)
+    yield_bias_n: float = 2.0
     progress_period_wall_s: float = 5.0
     log_dir: Path = ROOT / "results" / "demo_logs"
 
@@ -143,7 +145,8 @@ class DdsCrossing:
                     + params("ubot5_driver", "compliance_controller_node")
                     + ["-p", "use_sim_time:=true", "-p", "age_reference:=clock",
                        # the navigator's arm sweep (as the in-process experiment's)
-                       "-p", f"equilibrium_speed_m_s:={s.equilibrium_speed_m_s}"])
+                       "-p", f"equilibrium_speed_m_s:={s.equilibrium_speed_m_s}",
+                       "-p", f"yield_bias_n:={s.yield_bias_n}"])
         self._start("planner", node + ["ubot5_planner", "planner_node"]
                     + params("ubot5_planner", "planner_node")
                     + ["-p", "use_sim_time:=true", "-p", "contact_sources:=deflection,stall",
