@@ -168,3 +168,20 @@ def test_imu_feels_the_base_accelerate_and_pitch(drive):
     assert np.mean(accels[5:]) == pytest.approx(mean_accel - 9.81 * math.sin(pitch), abs=0.25)
     reading = drive.imu_reading()
     assert reading.linear_acceleration_m_s2.shape == (3,)
+
+
+def test_link_velocity_of_an_end_effector_turning_in_place(drive):
+    """Evaluation truth for the maze's contact log: an end-effector of a base turning in
+    place moves at w x r (r its lever from the axle), not at the base's own ~0 speed."""
+    drive.reset()
+    drive.step(400)
+    _drive_for(drive, 0.0, 0.8, 2.0)
+    base, _ = drive.world.base_pose()
+    _, angular = drive.world.base_velocity()
+    link, _ = drive.world.link_pose("left_end_effector")
+    expected = np.cross(angular, link - base)
+    measured = drive.world.link_velocity("left_end_effector")
+    assert np.linalg.norm(expected[:2]) > 0.05
+    np.testing.assert_allclose(measured[:2], expected[:2], atol=0.02)
+    with pytest.raises(WorldError):
+        drive.world.link_velocity("no_such_link")

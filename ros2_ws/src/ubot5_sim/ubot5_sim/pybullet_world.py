@@ -214,6 +214,8 @@ class PyBulletWorld:
 
     def link_velocity(self, link_name: str) -> np.ndarray:
         """World linear velocity [m/s] of a link frame (its centre of mass)."""
+        if link_name not in self.link_index:
+            raise WorldError(f"no link '{link_name}'")
         state = self._p.getLinkState(self.robot_id, self.link_index[link_name],
                                      computeLinkVelocity=True)
         return np.array(state[6])
