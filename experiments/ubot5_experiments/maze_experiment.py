@@ -102,7 +102,7 @@ def _extra_args(extra):
                         help="a NavigatorConfig field to change (repeatable; for A/B runs)")
     parser.add_argument("--compliance", action="append", default=[], metavar="FIELD=VALUE",
                         help="a ComplianceConfig field to change (repeatable; for A/B runs)")
-    parser.add_argument("--trial", action="append", default=[], metavar="FIELD=VALUE",
+    parser.add_argument("--trial-setting", action="append", default=[], metavar="FIELD=VALUE",
                         help="a numeric TrialSettings field to change (repeatable; e.g. "
                              "rearm_detector=0, contact_on_threshold_n=3)")
     args, unknown = parser.parse_known_args(list(extra))
@@ -112,7 +112,7 @@ def _extra_args(extra):
         args.mazes = [int(k) for k in args.mazes.split(",") if k.strip()]
         args.navigator = _overrides(args.navigator)
         args.compliance = _overrides(args.compliance)
-        args.trial = _trial_overrides(args.trial)
+        args.trial_setting = _trial_overrides(args.trial_setting)
     except ValueError as exc:
         raise SystemExit(f"maze: {exc}") from exc
     if any(k < 0 for k in args.mazes):
@@ -131,7 +131,8 @@ def _trial_overrides(items) -> dict:
     out = {}
     for name, value in _overrides(items).items():
         if name not in kinds or isinstance(value, tuple):
-            raise ValueError(f"--trial takes one of {sorted(kinds)} with one value, got {name!r}")
+            raise ValueError(f"--trial-setting takes one of {sorted(kinds)} with one value, "
+                             f"got {name!r}")
         out[name] = {"bool": bool, "int": int, "float": float}[kinds[name]](value)
     return out
 
@@ -161,7 +162,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     seeds = [1000 * options.seed + k for k in indices]
     plots = options.plots_dir
     tasks = [(s, time_limit, str(plots), k == 0, balance, extra.navigator, extra.compliance,
-              extra.trial) for k, s in enumerate(seeds)]
+              extra.trial_setting) for k, s in enumerate(seeds)]
     progress.log(f"maze: {trials} mazes, {'balancing' if balance else 'drive mode'}")
     results = []
     plots.mkdir(parents=True, exist_ok=True)
@@ -205,7 +206,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "falls": int(sum(r["falls"] for r in results)),
         "leaning_on_a_wall": sum(r["state"] == "leaning on a wall" for r in results),
         "navigator_overrides": extra.navigator, "compliance_overrides": extra.compliance,
-        "trial_overrides": extra.trial,
+        "trial_overrides": extra.trial_setting,
     }
     rows = [(r["seed"], "yes" if r["success"] else r["state"], f"{r['time_s']:.0f}",
              f"{r['path_ratio']:.2f}", r["bumps"], r["body_collisions"],
