@@ -335,13 +335,12 @@ def test_backup_turn_rate_limit_is_validated():
 
 def test_turn_rate_where_the_way_is_new_is_capped_at_the_explore_rate():
     """Driving where nothing was driven ahead, a heading error below the turn-in-place angle
-    turns at most `explore_turn_rate_rad_s` (0.15 rad/s by default: an end-effector 0.24 m
-    from the centre then meets a wall at ~0.08 m/s, not ~0.12 m/s as at 0.3 rad/s)."""
+    turns at most `explore_turn_rate_rad_s` (0.15 rad/s here: an end-effector 0.24 m from
+    the centre then meets a wall at ~0.08 m/s, not ~0.12 m/s as at the default 0.3 rad/s)."""
     planner = HarmonicPlanner()
     planner.set_goals([(1.5, 0.0)])
     planner.set_start(0.0, 0.0)
-    c = NavigatorConfig()
-    assert c.explore_turn_rate_rad_s == pytest.approx(0.15)
+    c = NavigatorConfig(explore_turn_rate_rad_s=0.15)
     nav = Navigator(PlannerGuide(planner), c)
     robot = Kinematic(yaw=0.5)  # 0.5 rad off: gain x error 0.75 rad/s, but no turn in place
     nav.start(0.0, robot.pose)

@@ -63,7 +63,7 @@ class NavigatorConfig:
 
     cruise_speed_m_s: float = 0.2  # where the way ahead was driven before
     explore_speed_m_s: float = 0.045  # where it was not: the next bump may be there
-    explore_turn_rate_rad_s: float = 0.15  # turn rate limit there (end-effectors sweep 0.24 m)
+    explore_turn_rate_rad_s: float = 0.3  # turn rate limit there (end-effectors sweep 0.24 m)
     driven_ahead_m: float = 0.4  # the way ahead: this far along the heading ...
     driven_tolerance_m: float = 0.1  # ... each point this close to the path driven so far
     turn_gain_per_s: float = 1.5
