@@ -104,7 +104,7 @@ def _extra_args(extra):
                         help="a ComplianceConfig field to change (repeatable; for A/B runs)")
     parser.add_argument("--trial-setting", action="append", default=[], metavar="FIELD=VALUE",
                         help="a numeric TrialSettings field to change (repeatable; e.g. "
-                             "rearm_detector=0, contact_on_threshold_n=3)")
+                             "rearm_detector=1, contact_on_threshold_n=3)")
     args, unknown = parser.parse_known_args(list(extra))
     if unknown:
         raise SystemExit(f"maze: unknown options {unknown}")

@@ -38,7 +38,10 @@ FORCE_WINDOW_SAMPLES = int(round(0.01 * PHYSICS_RATE_HZ))
 # overrides them): the yield bias leans the joints' rest friction compensation backward, so a
 # wall met ahead breaks the arm free at once instead of meeting it held by the joints' static
 # friction (the maze's peak contact force: README, issue 6).
-MAZE_COMPLIANCE = {"yield_bias_n": 2.0}
+# Off ({}) by default: with {"yield_bias_n": 2.0} and rearm_detector mazes 0, 3, 4, 6 peak
+# at 9.0 N mean instead of 14.7 N, but maze 11 no longer arrives and maze 15 takes 830 s
+# instead of 442 s (README, issue 6); the default is what was measured over 20 mazes.
+MAZE_COMPLIANCE: dict = {}
 # An end-effector's contact episode ends after this long without force [s]; episodes peaking
 # below EPISODE_LOG_MIN_N are not logged (grazes).
 EPISODE_GAP_S = 0.02
@@ -59,15 +62,15 @@ class TrialSettings:
     # Re-arm the contact detector each time the navigator drives on after a re-plan, from the
     # force each arm senses then (an arm held off its equilibrium by joint friction after a
     # bump would otherwise stay "in contact" and hide the next wall; ContactDetector.rearm)
-    rearm_detector: bool = True
+    rearm_detector: bool = False
     settle_s: float = 1.5
     grid_cells: int = 75
     snapshot_period_s: float = 1.0
     balance: bool = False  # on two wheels, the balance controller tracking the twist
     navigator: dict = field(default_factory=dict)  # NavigatorConfig fields to change
     posture: dict = field(default_factory=dict)  # joint name -> [rad] over the bumper posture
-    # ComplianceConfig fields to change over MAZE_COMPLIANCE (e.g. {"yield_bias_n": 0.0}:
-    # no yield bias; see the README)
+    # ComplianceConfig fields to change over MAZE_COMPLIANCE (e.g. {"yield_bias_n": 2.0}:
+    # the yield bias, with TrialSettings.rearm_detector; see the README)
     compliance: dict = field(default_factory=dict)
     # ArmSweepConfig fields to change ({"period_s": 0.0}: no sweep); the sweep's equilibrium
     # moves at `sweep_equilibrium_speed_m_s` toward each new target

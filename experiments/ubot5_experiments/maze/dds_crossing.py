@@ -51,7 +51,7 @@ class CrossingSettings:
     # (the in-process experiment's TrialSettings.sweep_equilibrium_speed_m_s)
     equilibrium_speed_m_s: float = 0.15
     # the compliance node's yield bias [N] (the in-process experiment's MAZE_COMPLIANCE)
-    yield_bias_n: float = 2.0
+    yield_bias_n: float = 0.0
     progress_period_wall_s: float = 5.0
     log_dir: Path = ROOT / "results" / "demo_logs"
 
