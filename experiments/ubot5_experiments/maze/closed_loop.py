@@ -34,14 +34,6 @@ END_EFFECTORS = ("left_end_effector", "right_end_effector")
 # Contact forces are scored as in the compliance issue (5): the true end-effector/wall normal
 # force at every physics step, unfiltered; its 10 ms average is reported beside it.
 FORCE_WINDOW_SAMPLES = int(round(0.01 * PHYSICS_RATE_HZ))
-# The maze's compliance settings over ComplianceConfig's defaults (TrialSettings.compliance
-# overrides them): the yield bias leans the joints' rest friction compensation backward, so a
-# wall met ahead breaks the arm free at once instead of meeting it held by the joints' static
-# friction (the maze's peak contact force: README, issue 6).
-# Off ({}) by default: with {"yield_bias_n": 2.0} and rearm_detector mazes 0, 3, 4, 6 peak
-# at 9.0 N mean instead of 14.7 N, but maze 11 no longer arrives and maze 15 takes 830 s
-# instead of 442 s (README, issue 6); the default is what was measured over 20 mazes.
-MAZE_COMPLIANCE: dict = {}
 # An end-effector's contact episode ends after this long without force [s]; episodes peaking
 # below EPISODE_LOG_MIN_N are not logged (grazes).
 EPISODE_GAP_S = 0.02
@@ -69,8 +61,11 @@ class TrialSettings:
     balance: bool = False  # on two wheels, the balance controller tracking the twist
     navigator: dict = field(default_factory=dict)  # NavigatorConfig fields to change
     posture: dict = field(default_factory=dict)  # joint name -> [rad] over the bumper posture
-    # ComplianceConfig fields to change over MAZE_COMPLIANCE (e.g. {"yield_bias_n": 2.0}:
-    # the yield bias, with TrialSettings.rearm_detector; see the README)
+    # ComplianceConfig fields to change. {"yield_bias_n": 2.0} with rearm_detector: the
+    # yield bias leans the joints' rest friction compensation backward, so a wall met ahead
+    # breaks the arm free instead of meeting it held by static friction; off by default
+    # (mazes 0, 3, 4, 6 peak at 9.0 N mean instead of 14.7 N, but maze 11 no longer arrives
+    # and maze 15 takes 830 s instead of 442 s: README, issue 6)
     compliance: dict = field(default_factory=dict)
     # ArmSweepConfig fields to change ({"period_s": 0.0}: no sweep); the sweep's equilibrium
     # moves at `sweep_equilibrium_speed_m_s` toward each new target
@@ -282,8 +277,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
     try:
         sim.spawn_walls(list(maze.segments), maze.thickness_m, maze.height_m)
         gains = load_configured_gains("").gains  # as the nodes: installed, else nominal
-        compliance = ComplianceConfig(**{**MAZE_COMPLIANCE, **settings.compliance})
-        arms = {arm: ArmComplianceController(arm, compliance, gains=gains)
+        arms = {arm: ArmComplianceController(arm, ComplianceConfig(**settings.compliance),
+                                             gains=gains)
                 for arm in ("left", "right")}
         index = {name: i for i, name in enumerate(sim.joint_names)}
         arm_idx = {arm: [index[n] for n in ctl.joint_names] for arm, ctl in arms.items()}
@@ -311,10 +306,10 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             "time_s": round(sim.time_s - t0, 2), "state": navigator.state,
             "bumps": navigator.stats.bumps, "linear_m_s": round(navigator._linear.value, 3),
             "angular_rad_s": round(navigator._angular.value, 3),
-            "sensed_n": {arm: round(f, 2) for arm, f in sensed_n.items()},
+            "sensed_n": {arm: round(float(np.linalg.norm(f)), 2)
+                         for arm, f in sensed_vec.items()},
             "detector_on": [arm for arm in arms if detector.in_contact(arm)]}
-        sensed_n = dict.fromkeys(arms, 0.0)  # horizontal spring force each arm senses [N]
-        sensed_vec = {arm: np.zeros(3) for arm in arms}
+        sensed_vec = {arm: np.zeros(3) for arm in arms}  # horizontal sensed spring force [N]
 
         def pose():
             p = odometry.pose
@@ -341,7 +336,6 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                     sim.command_positions(cmd.joint_names, cmd.positions_rad)
                 sensed = -np.asarray(cmd.spring_force_n, dtype=float)
                 sensed[2] = 0.0  # horizontal bumps only (the vertical spring carries the arm)
-                sensed_n[arm] = float(np.linalg.norm(sensed))
                 sensed_vec[arm] = sensed
                 event = detector.update(arm, now, sensed, cmd.endpoint_position_m)
                 if event is not None:

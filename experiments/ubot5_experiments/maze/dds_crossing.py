@@ -50,7 +50,7 @@ class CrossingSettings:
     # the compliance node's equilibrium speed: the navigator's arm sweep peaks at 0.11 m/s
     # (the in-process experiment's TrialSettings.sweep_equilibrium_speed_m_s)
     equilibrium_speed_m_s: float = 0.15
-    # the compliance node's yield bias [N] (the in-process experiment's MAZE_COMPLIANCE)
+    # the compliance node's yield bias [N] (the in-process TrialSettings.compliance's)
     yield_bias_n: float = 0.0
     progress_period_wall_s: float = 5.0
     log_dir: Path = ROOT / "results" / "demo_logs"
