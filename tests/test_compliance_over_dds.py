@@ -136,6 +136,7 @@ def test_fixture_force_deflects_compliant_arm_by_f_over_k(sim, probe, controller
             assert probe.call(ApplyEndpointForce, "/sim/apply_endpoint_force", request).success
             _settled_state(probe, 0.1)
         loaded = _settled_state(probe, 0.8)
+        _rearm_and_push_further(probe, direction)
     finally:
         probe.call(ApplyEndpointForce, "/sim/apply_endpoint_force",
                    ApplyEndpointForce.Request(arm="right", enable=False))
@@ -144,7 +145,8 @@ def test_fixture_force_deflects_compliant_arm_by_f_over_k(sim, probe, controller
     print(f"deflection {deflection * 1000:.1f} mm along the force, f/k {expected * 1000:.1f} mm")
     assert abs(deflection - expected) <= TOLERANCE * expected
     assert loaded.mode == "compliant"
-    events = [e for e in probe.messages("/contact_events") if e.source == "deflection"]
+    events = [e for e in probe.messages("/contact_events") if e.source == "deflection"
+              and _stamp_s(e) <= _stamp_s(loaded)]
     assert events, "no deflection contact event"
     normal = np.array([events[0].contact_normal.x, events[0].contact_normal.y,
                        events[0].contact_normal.z])
@@ -157,6 +159,34 @@ def test_fixture_force_deflects_compliant_arm_by_f_over_k(sim, probe, controller
     assert hold.success
     assert _settled_state(probe, 0.3).mode == "hold"
     assert controller.alive()
+
+
+def _rearm_and_push_further(probe, direction):
+    """rearm_contacts while the load still deflects the arm 30 mm: until then the arm is "in
+    contact" for the detector, so moving the load raises no event; after it the deflection is
+    measured from where the arm rests, and the load turned to 16 N backward (the arm 64 mm
+    back along -x, its y deflection relaxing: the change ~70 mm, threshold 20 mm; a wall met
+    ahead) is a new contact with its normal along that change."""
+    from std_srvs.srv import Trigger
+
+    before = _stamp_s(_settled_state(probe, 0.1))
+    answer = probe.call(Trigger, "/rearm_contacts", Trigger.Request())
+    assert answer.success and "right" in answer.message, answer.message
+    backward = np.array([-1.0, 0.0, 0.0])
+    request = ApplyEndpointForce.Request(arm="right", frame_id="base_link", enable=True)
+    request.force_n.x, request.force_n.y, request.force_n.z = (2.0 * FORCE_N * backward).tolist()
+    assert probe.call(ApplyEndpointForce, "/sim/apply_endpoint_force", request).success
+    later = []
+    for _ in range(15):
+        _settled_state(probe, 0.1)
+        later = [e for e in probe.messages("/contact_events")
+                 if e.source == "deflection" and _stamp_s(e) > before]
+        if later:
+            break
+    assert later, "no contact event after re-arming and moving the load"
+    normal = np.array([later[0].contact_normal.x, later[0].contact_normal.y,
+                       later[0].contact_normal.z])
+    assert normal @ backward > 0.8, normal
 
 
 def _push_with_force_profile(probe, rest):

@@ -52,6 +52,9 @@ class CrossingSettings:
     equilibrium_speed_m_s: float = 0.15
     # the compliance node's yield bias [N] (the in-process TrialSettings.compliance's)
     yield_bias_n: float = 0.0
+    # the navigator re-arms the compliance node's deflection contacts after each re-plan
+    # (the in-process TrialSettings.rearm_detector)
+    rearm_contacts: bool = False
     progress_period_wall_s: float = 5.0
     log_dir: Path = ROOT / "results" / "demo_logs"
 
@@ -156,7 +159,8 @@ class DdsCrossing:
                        "-p", f"origin_y_m:={maze.origin_m[1]}"])
         navigator = (node + ["ubot5_planner", "navigator_node"]
                      + params("ubot5_planner", "navigator_node")
-                     + ["-p", "use_sim_time:=true", "-p", "contact_sources:=deflection"])
+                     + ["-p", "use_sim_time:=true", "-p", "contact_sources:=deflection",
+                        "-p", f"rearm_contacts:={str(s.rearm_contacts).lower()}"])
         if s.cruise_speed_m_s is not None:
             navigator += ["-p", f"cruise_speed_m_s:={s.cruise_speed_m_s}"]
         self._start("navigator", navigator)

@@ -13,7 +13,10 @@ Publishes   {arm}/compliance_state (ubot5_interfaces/ComplianceState, every cycl
             joint_current_requests (JointState effort [A]: the motor interface's gateway
             clips them to the thermal allowance), joint_position_commands (holds and endpoint
             references), contact_events (ubot5_interfaces/ContactEvent, source "deflection")
-Services    {arm}/set_control_mode (ubot5_interfaces/SetControlMode)
+Services    {arm}/set_control_mode (ubot5_interfaces/SetControlMode), rearm_contacts
+            (std_srvs/Trigger: each compliant arm's deflection contacts are measured from
+            where it rests now, until it relaxes below `deflection_contact_off_m`; the
+            navigator calls it when it drives on after a bump)
 Actions     {arm}/apply_force_profile (ubot5_interfaces/action/ApplyForceProfile)
 {arm} = left_arm / right_arm.
 """
@@ -37,7 +40,9 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
+from std_srvs.srv import Trigger
 from ubot5_description.joint_torque_gains import GainsFileError, load_configured_gains
+from ubot5_force.contact_detector import ContactDetector, ContactDetectorError
 from ubot5_force.imu_gravity_input import ImuGravityInput, declare_imu_gravity_parameters
 from ubot5_force.tilt_estimator import TiltEstimatorError
 from ubot5_interfaces.action import ApplyForceProfile
@@ -96,8 +101,6 @@ class _Arm:
         self.last_mode: str | None = None
         self.last_position_wall_s = -math.inf
         self.last_currents: np.ndarray | None = None
-        self.in_contact = False
-        self.last_event_s = -math.inf
         self.profile_busy = False
 
 
@@ -112,6 +115,13 @@ class ComplianceControllerNode(Node):
         config = self._config(p)
         self._arms: dict[str, _Arm] = {
             arm: _Arm(arm, ArmComplianceController(arm, config, gains)) for arm in p["arms"]}
+        # Deflection contacts: the detector's "force" is the horizontal deflection [m]
+        # (thresholds in metres); the events carry the spring force.
+        self._contacts = ContactDetector(p["deflection_contact_on_m"],
+                                         p["deflection_contact_off_m"],
+                                         p["contact_min_interval_s"],
+                                         p["end_effector_radius_m"], arms=tuple(p["arms"]))
+        self._contacts_lock = threading.Lock()  # the control cycle and rearm_contacts
         self._input_lock = threading.Lock()
         self._latest_js: JointState | None = None
         self._latest_mc: JointState | None = None
@@ -155,6 +165,8 @@ class ComplianceControllerNode(Node):
                          goal_callback=lambda goal, a=arm: self._on_profile_goal(a, goal),
                          cancel_callback=lambda _goal: CancelResponse.ACCEPT,
                          callback_group=self._requests)
+        self.create_service(Trigger, "rearm_contacts", self._on_rearm_contacts,
+                            callback_group=self._requests)
         self.create_timer(p["watchdog_period_s"], self._on_watchdog,
                           callback_group=MutuallyExclusiveCallbackGroup())
         self.get_logger().info(
@@ -468,32 +480,53 @@ class ComplianceControllerNode(Node):
         msg.profile_force_n = _vector(cmd.profile_force_n)
         arm.state_pub.publish(msg)
 
+    @staticmethod
+    def _horizontal_deflection_m(cmd: ArmCommand) -> np.ndarray:
+        return np.array([cmd.deflection_m[0], cmd.deflection_m[1], 0.0])
+
     def _check_contact(self, arm: _Arm, cmd: ArmCommand, stamp) -> None:
-        """A deflection contact: the horizontal deflection of a compliant arm crossed the
-        threshold (hysteresis, at most one event per `contact_min_interval_s`)."""
+        """A deflection contact: the horizontal deflection of a compliant arm (from where it
+        rested when last re-armed) crossed the threshold (hysteresis, at most one event per
+        `contact_min_interval_s`; ubot5_force's ContactDetector)."""
         p = self._p
-        horizontal = np.array([cmd.deflection_m[0], cmd.deflection_m[1], 0.0])
-        size = float(np.linalg.norm(horizontal))
-        if cmd.mode != "compliant" or size < p["deflection_contact_off_m"]:
-            arm.in_contact = False
+        with self._contacts_lock:
+            if cmd.mode != "compliant":
+                self._contacts.reset(arm.name)
+                return
+            try:
+                found = self._contacts.update(arm.name, cmd.stamp_s,
+                                              self._horizontal_deflection_m(cmd),
+                                              cmd.endpoint_position_m)
+            except ContactDetectorError as exc:
+                self._warn(f"{arm.name} arm: deflection contact: {exc}")
+                return
+        if found is None:
             return
-        if arm.in_contact or size < p["deflection_contact_on_m"]:
-            return
-        arm.in_contact = True
-        if cmd.stamp_s - arm.last_event_s < p["contact_min_interval_s"]:
-            return
-        arm.last_event_s = cmd.stamp_s
-        normal = horizontal / size  # the object pushed the end-effector this way
         event = ContactEvent(arm=arm.name, source="deflection",
                              force_magnitude_n=float(np.linalg.norm(cmd.spring_force_n)),
                              deflection_m=float(np.linalg.norm(cmd.deflection_m)))
         event.header.stamp = stamp
         event.header.frame_id = p["base_frame"]
-        event.contact_point = _point(cmd.endpoint_position_m - p["end_effector_radius_m"]
-                                     * normal)
-        event.contact_normal = _vector(normal)
+        event.contact_point = _point(found.contact_point_m)
+        event.contact_normal = _vector(found.contact_normal)
         event.force_n = _vector(-cmd.spring_force_n)  # the object's force balances the spring
         self._event_pub.publish(event)
+
+    def _on_rearm_contacts(self, request, response):
+        """Measure each compliant arm's deflection contacts from where it rests now."""
+        rearmed = []
+        with self._lock, self._contacts_lock:
+            for arm in self._arms.values():
+                cmd = arm.last
+                if cmd is None or cmd.mode != "compliant":
+                    continue
+                self._contacts.rearm(arm.name, self._horizontal_deflection_m(cmd))
+                rearmed.append(f"{arm.name} ({1000 * np.linalg.norm(cmd.deflection_m[:2]):.0f}"
+                               " mm)")
+        response.success = True
+        response.message = ("re-armed " + ", ".join(rearmed)) if rearmed else (
+            "no compliant arm to re-arm")
+        return response
 
     def _input_age_s(self) -> float:
         """Age of the last sensor pair [s]: wall time since it arrived, or (age_reference

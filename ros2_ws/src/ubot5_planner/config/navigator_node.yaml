@@ -12,6 +12,7 @@ navigator_node:
     turn_in_place_rad: 0.7        # turn in place beyond this heading error [rad] ...
     resume_drive_rad: 0.25        # ... until it is below this [rad]
     turn_in_place_rate_rad_s: 0.3
+    turn_commit_rad: 1.6          # turning in place keeps its direction above this error [rad]
     linear_accel_m_s2: 0.4        # speed reference ramp [m/s^2]
     backup_distance_m: 0.15       # reverse this far after a bump [m]
     backup_speed_m_s: 0.1
@@ -35,3 +36,4 @@ navigator_node:
     sweep_inner_y_m: 0.04         # ... end-effector centre from the centre line, innermost [m]
     sweep_outer_y_m: 0.19         # ... outermost [m] (0 period: no sweep)
     contact_sources: ""          # ContactEvent sources taken as bumps, comma-separated ("": all)
+    rearm_contacts: false        # call the compliance controller's rearm_contacts after each re-plan

@@ -348,3 +348,46 @@ def test_turn_rate_where_the_way_is_new_is_capped_at_the_explore_rate():
     driving = [abs(o.angular_rad_s) for o in outputs if o.state == "driving"]
     assert all(o.state == "driving" for o in outputs)
     assert max(driving) == pytest.approx(c.explore_turn_rate_rad_s, abs=1e-6)
+
+
+class _GoalBehind:
+    """A guide whose goal lies straight behind the robot's start, the heading it gives
+    wobbling +-0.05 rad about 180 deg every 0.2 s (odometry noise), so the sign of the
+    heading error flips until the robot has turned."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def heading(self, x_m, y_m):
+        self.calls += 1
+        return math.pi + (0.05 if (self.calls // 10) % 2 else -0.05)
+
+    def insert(self, contacts):
+        return len(contacts)
+
+    def replan(self, now_s, pose):
+        return True
+
+    def at_goal(self, x_m, y_m):
+        return False
+
+
+@pytest.mark.parametrize("commit_rad, turns", [(1.6, True), (0.0, True), (math.pi, False)])
+def test_turning_in_place_keeps_its_direction_while_the_goal_is_behind(commit_rad, turns):
+    """With the commitment the robot turns one way round (its yaw grows steadily to face the
+    goal); without it (`turn_commit_rad` pi: every error is below it) the flipping error
+    reverses the turn every 0.2 s and it stays facing away."""
+    nav = Navigator(_GoalBehind(), NavigatorConfig(turn_commit_rad=commit_rad))
+    robot = Kinematic(yaw=0.0)
+    nav.start(0.0, robot.pose)
+    outputs, _ = _run(nav, robot, 15.0)
+    turned = abs(math.remainder(robot.pose[2], 2 * math.pi))
+    if turns:
+        assert turned > math.pi - 0.3
+        assert nav.state == "driving"
+        rates = [o.angular_rad_s for o in outputs if o.state == "turning"]
+        assert all(r * rates[-1] >= 0 for r in rates)  # never reversed
+    else:
+        assert turned < 0.3
+        assert all(o.state == "turning" for o in outputs)
+

@@ -1,16 +1,18 @@
 """The maze navigator (thesis 5.2), ROS-free: follows the planner's streamline by touch.
 
-Drives along the steepest-descent direction of the harmonic function at
-`explore_speed_m_s` where the way ahead is new (an unknown wall may be met any moment: the
-impact force grows with the speed) and at `cruise_speed_m_s` where the way ahead
-(`driven_ahead_m` along the heading) lies on the path it has driven (the body has been
-there), with a turn rate proportional to the heading error; turns in place (zero speed,
-constant turn rate) when the error exceeds `turn_in_place_rad` until it is below
-`resume_drive_rad`; the turn rate is capped at `explore_turn_rate_rad_s` where the way is new
-(the end-effectors, 0.24 m from the centre, sweep into unknown walls too); ramps the speed
-references linearly. On a bump (a contact event from a
-compliant end-effector) it stops (braking at `bump_decel_m_s2`) and backs up by odometry
-along the path it drove before the bump (the rear steered onto it, gain
+Drives along the steepest-descent direction of the harmonic function at `explore_speed_m_s`
+where the way ahead is new (an unknown wall may be met any moment: the impact force grows
+with the speed) and at `cruise_speed_m_s` where the way ahead (`driven_ahead_m` along the
+heading) lies on the path it has driven (the body has been there), with a turn rate
+proportional to the heading error; turns in place (zero speed, constant turn rate) when the
+error exceeds `turn_in_place_rad` until it is below `resume_drive_rad`, keeping the
+direction it began to turn in while the error is above `turn_commit_rad` (a goal behind the
+robot is as far either way round: the sign of a heading error near 180 deg flips with
+odometry noise, and following it reversed turns mid-way); the turn rate is capped at
+`explore_turn_rate_rad_s` where the way is new (the end-effectors, 0.24 m from the centre,
+sweep into unknown walls too); ramps the speed references linearly. On a bump (a contact
+event from a compliant end-effector) it stops (braking at `bump_decel_m_s2`) and backs up by
+odometry along the path it drove before the bump (the rear steered onto it, gain
 `backup_turn_gain_per_s`, at most `backup_max_turn_rate_rad_s`, turning in place where the
 path driven turned in place; 0 reverses straight): nothing senses behind, and only where the
 body has been is known to be clear. It reverses `backup_distance_m` and on until the circle
@@ -19,10 +21,10 @@ reach 0.28 m) is clear of every wall patch felt so far (at most `max_backup_dist
 until the path driven is used up; or until reversing gains less than 1 cm in
 `backup_stall_s`: something behind), then inserts every contact sensed since the bump into
 the planner, re-plans and goes on. Within `approach_distance_m` of a wall patch felt before
-it drives at `approach_speed_m_s` at most. Driving forward that gains < 1 cm by odometry
-in `drive_stall_s` is a bump too (something holds the body where no end-effector feels it:
-a wall end between the two spheres), put into the grid 0.15 m ahead. Stops at a goal, or
-when no path is left.
+it drives at `approach_speed_m_s` at most. Driving forward that gains < 1 cm by odometry in
+`drive_stall_s` is a bump too (something holds the body where no end-effector feels it: a
+wall end between the two spheres), put into the grid 0.15 m ahead. Stops at a goal, or when
+no path is left.
 
 `update()` takes the odometry pose in the grid frame and returns the body twist for
 /cmd_vel (and whether it explores: drives where the way ahead is new, for `arm_sweep`).
@@ -71,6 +73,7 @@ class NavigatorConfig:
     turn_in_place_rad: float = 0.7
     resume_drive_rad: float = 0.25
     turn_in_place_rate_rad_s: float = 0.3
+    turn_commit_rad: float = 1.6  # turning in place keeps its direction above this (pi: off)
     linear_accel_m_s2: float = 0.4
     linear_decel_m_s2: float = 1.0
     bump_decel_m_s2: float = 3.0
@@ -210,6 +213,7 @@ class Navigator:
         self._retrace = 0  # reversing: index of the driven path's point the rear heads for
         self._exploring = False  # this cycle drives where the way ahead is new
         self._backup_turning = False  # reversing: turning in place onto the path driven
+        self._turn_sign = 0.0  # turning in place: the direction it began in (+1 left)
 
     # -- commands ----------------------------------------------------------------------------
     def start(self, now_s: float, pose) -> None:
@@ -328,7 +332,7 @@ class Navigator:
         elif self.state == "turning" and abs(error) < c.resume_drive_rad:
             self._set("driving", now_s, "following the streamline")
         if self.state == "turning":
-            return 0.0, math.copysign(c.turn_in_place_rate_rad_s, error)
+            return 0.0, self._turn_in_place_rate(error)
         known = self.driven_ahead(x, y, yaw)
         self._exploring = not known
         speed = c.cruise_speed_m_s if known else min(c.explore_speed_m_s, c.cruise_speed_m_s)
@@ -406,10 +410,19 @@ class Navigator:
             self._backup_turning = False
         elif not self._backup_turning and abs(error) > c.turn_in_place_rad:
             self._backup_turning = True
+            self._turn_sign = 0.0
         if self._backup_turning:
-            return math.copysign(c.turn_in_place_rate_rad_s, error), False, True
+            return self._turn_in_place_rate(error), False, True
         w_max = min(c.max_turn_rate_rad_s, c.backup_max_turn_rate_rad_s)
         return float(np.clip(c.backup_turn_gain_per_s * error, -w_max, w_max)), False, False
+
+    def _turn_in_place_rate(self, error_rad: float) -> float:
+        """Turn rate in place [rad/s] for a heading error: the direction it began in while
+        the error is above `turn_commit_rad`, else toward the error."""
+        c = self.config
+        if self._turn_sign == 0.0 or abs(error_rad) < c.turn_commit_rad:
+            self._turn_sign = math.copysign(1.0, error_rad)
+        return self._turn_sign * c.turn_in_place_rate_rad_s
 
     def _replan(self, now_s: float, pose) -> bool:
         """Ask the guide for a path; True once it answered (path or no path)."""
@@ -427,6 +440,8 @@ class Navigator:
         return True
 
     def _set(self, state: str, now_s: float, message: str) -> None:
+        if state != self.state:
+            self._turn_sign = 0.0
         self.state = state
         self.message = message
         self._state_since = now_s

@@ -13,7 +13,10 @@ Topics (relative names):
   out  {left,right}_arm/equilibrium_target  geometry_msgs/PointStamped (reliable, base frame):
        the compliant arms' lateral sweep across the body front while exploring
        (`arm_sweep`; `sweep_period_s` 0: none)
-Services: navigator/start, navigator/stop (std_srvs/Trigger). On start the arms go to the
+Services: navigator/start, navigator/stop (std_srvs/Trigger). With `rearm_contacts` it calls
+the compliance controller's `rearm_contacts` (std_srvs/Trigger) each time it drives on after
+a re-plan (an arm resting off its equilibrium after a bump then senses the next wall from
+where it rests). On start the arms go to the
 bumper posture (ubot5_force/config/bumper_posture.yaml) and, with `use_compliance`, the
 compliance controller's `{arm}/set_control_mode` is asked for "compliant" (skipped with a
 warning when that service is not there: contacts then come from the force estimator).
@@ -92,6 +95,7 @@ class NavigatorNode(Node):
                 max_turn_rate_rad_s=p["max_turn_rate_rad_s"],
                 turn_in_place_rad=p["turn_in_place_rad"], resume_drive_rad=p["resume_drive_rad"],
                 turn_in_place_rate_rad_s=p["turn_in_place_rate_rad_s"],
+                turn_commit_rad=p["turn_commit_rad"],
                 linear_accel_m_s2=p["linear_accel_m_s2"], backup_distance_m=p["backup_distance_m"],
                 backup_speed_m_s=p["backup_speed_m_s"], turn_clearance_m=p["turn_clearance_m"],
                 max_backup_distance_m=p["max_backup_distance_m"],
@@ -139,6 +143,9 @@ class NavigatorNode(Node):
                                                       f"{arm}_arm/set_control_mode",
                                                       callback_group=group)
                               for arm in ("left", "right")}
+        self._rearm_client = (self.create_client(Trigger, "rearm_contacts",
+                                                 callback_group=group)
+                              if p["rearm_contacts"] else None)
         self.create_timer(1.0 / p["control_rate_hz"], self._control)
         self.create_timer(0.5, self._publish_status)
         self.get_logger().info(
@@ -180,6 +187,10 @@ class NavigatorNode(Node):
             "turn_in_place_rate_rad_s": declare("turn_in_place_rate_rad_s",
                                                 d.turn_in_place_rate_rad_s,
                                                 "constant turn rate in place [rad/s]", 0.01, 5.0),
+            "turn_commit_rad": declare("turn_commit_rad", d.turn_commit_rad,
+                                       "turning in place keeps the direction it began in "
+                                       "while the heading error is above this [rad]",
+                                       0.0, math.pi),
             "linear_accel_m_s2": declare("linear_accel_m_s2", d.linear_accel_m_s2,
                                          "speed reference ramp [m/s^2]", 0.01, 10.0),
             "backup_distance_m": declare("backup_distance_m", d.backup_distance_m,
@@ -243,6 +254,9 @@ class NavigatorNode(Node):
                                        "comma-separated ContactEvent sources taken as bumps "
                                        "(e.g. 'deflection': the compliance controller's, as in "
                                        "the maze experiment); empty: every source"),
+            "rearm_contacts": declare("rearm_contacts", False,
+                                      "call the compliance controller's rearm_contacts "
+                                      "(std_srvs/Trigger) after each re-plan"),
         }
 
     def _now(self) -> float:
@@ -347,6 +361,8 @@ class NavigatorNode(Node):
         self._cmd_pub.publish(twist)
         if self._sweep_config.enabled:
             self._publish_sweep(out.exploring)
+        if out.replanned and self._rearm_client is not None:
+            self._rearm_contacts()
         if self.navigator.stall_contact is not None:
             self._publish_stall(self.navigator.stall_contact)
             self.navigator.stall_contact = None
@@ -354,6 +370,13 @@ class NavigatorNode(Node):
             self._publish_status()
             if out.state in ("arrived", "no_path"):
                 self.get_logger().info(f"navigator: {out.state} ({out.message})")
+
+    def _rearm_contacts(self) -> None:
+        if not self._rearm_client.service_is_ready():
+            self._warn("rearm", "rearm_contacts: the compliance controller's service is not "
+                                "there; contacts not re-armed")
+            return
+        self._rearm_client.call_async(Trigger.Request())
 
     def _publish_sweep(self, exploring: bool) -> None:
         """The arms' equilibrium targets: swept while exploring, else held (sent on change)."""
