@@ -34,6 +34,12 @@ END_EFFECTORS = ("left_end_effector", "right_end_effector")
 # Contact forces are scored as in the compliance issue (5): the true end-effector/wall normal
 # force at every physics step, unfiltered; its 10 ms average is reported beside it.
 FORCE_WINDOW_SAMPLES = int(round(0.01 * PHYSICS_RATE_HZ))
+# The maze's compliance settings over ComplianceConfig's defaults (TrialSettings.compliance
+# overrides them): the yield bias leans the joints' rest friction compensation backward, so a
+# wall met ahead breaks the arm free at once instead of meeting it held by the joints' static
+# friction. With it (and TrialSettings.rearm_detector) 20 mazes peaked at 9.4 N mean instead
+# of 14.5 N, 19 / 20 arrived as before (README, issue 6).
+MAZE_COMPLIANCE: dict = {"yield_bias_n": 2.0}
 # An end-effector's contact episode ends after this long without force [s]; episodes peaking
 # below EPISODE_LOG_MIN_N are not logged (grazes).
 EPISODE_GAP_S = 0.02
@@ -53,19 +59,17 @@ class TrialSettings:
     contact_min_interval_s: float = 0.3
     # Re-arm the contact detector each time the navigator drives on after a re-plan, from the
     # force each arm senses then (an arm held off its equilibrium by joint friction after a
-    # bump would otherwise stay "in contact" and hide the next wall; ContactDetector.rearm)
-    rearm_detector: bool = False
+    # bump, further with the yield bias, would otherwise stay "in contact" and hide the next
+    # wall; ContactDetector.rearm)
+    rearm_detector: bool = True
     settle_s: float = 1.5
     grid_cells: int = 75
     snapshot_period_s: float = 1.0
     balance: bool = False  # on two wheels, the balance controller tracking the twist
     navigator: dict = field(default_factory=dict)  # NavigatorConfig fields to change
     posture: dict = field(default_factory=dict)  # joint name -> [rad] over the bumper posture
-    # ComplianceConfig fields to change. {"yield_bias_n": 2.0} with rearm_detector: the
-    # yield bias leans the joints' rest friction compensation backward, so a wall met ahead
-    # breaks the arm free instead of meeting it held by static friction; off by default
-    # (mazes 0, 3, 4, 6 peak at 9.0 N mean instead of 14.7 N, but maze 11 no longer arrives
-    # and maze 15 takes 830 s instead of 442 s: README, issue 6)
+    # ComplianceConfig fields to change over MAZE_COMPLIANCE ({"yield_bias_n": 0.0} with
+    # rearm_detector False: the maze before the yield bias)
     compliance: dict = field(default_factory=dict)
     # ArmSweepConfig fields to change ({"period_s": 0.0}: no sweep); the sweep's equilibrium
     # moves at `sweep_equilibrium_speed_m_s` toward each new target
@@ -277,8 +281,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
     try:
         sim.spawn_walls(list(maze.segments), maze.thickness_m, maze.height_m)
         gains = load_configured_gains("").gains  # as the nodes: installed, else nominal
-        arms = {arm: ArmComplianceController(arm, ComplianceConfig(**settings.compliance),
-                                             gains=gains)
+        compliance = ComplianceConfig(**{**MAZE_COMPLIANCE, **settings.compliance})
+        arms = {arm: ArmComplianceController(arm, compliance, gains=gains)
                 for arm in ("left", "right")}
         index = {name: i for i, name in enumerate(sim.joint_names)}
         arm_idx = {arm: [index[n] for n in ctl.joint_names] for arm, ctl in arms.items()}

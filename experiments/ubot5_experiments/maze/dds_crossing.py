@@ -50,11 +50,11 @@ class CrossingSettings:
     # the compliance node's equilibrium speed: the navigator's arm sweep peaks at 0.11 m/s
     # (the in-process experiment's TrialSettings.sweep_equilibrium_speed_m_s)
     equilibrium_speed_m_s: float = 0.15
-    # the compliance node's yield bias [N] (the in-process TrialSettings.compliance's)
-    yield_bias_n: float = 0.0
+    # the compliance node's yield bias [N] (the in-process closed_loop.MAZE_COMPLIANCE's)
+    yield_bias_n: float = 2.0
     # the navigator re-arms the compliance node's deflection contacts after each re-plan
     # (the in-process TrialSettings.rearm_detector)
-    rearm_contacts: bool = False
+    rearm_contacts: bool = True
     progress_period_wall_s: float = 5.0
     log_dir: Path = ROOT / "results" / "demo_logs"
 

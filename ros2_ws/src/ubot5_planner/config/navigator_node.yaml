@@ -12,7 +12,7 @@ navigator_node:
     turn_in_place_rad: 0.7        # turn in place beyond this heading error [rad] ...
     resume_drive_rad: 0.25        # ... until it is below this [rad]
     turn_in_place_rate_rad_s: 0.3
-    turn_commit_rad: 1.6          # turning in place keeps its direction above this error [rad]
+    turn_commit_rad: 3.141592653589793  # keep the turn direction above this error [rad] (pi: off)
     linear_accel_m_s2: 0.4        # speed reference ramp [m/s^2]
     backup_distance_m: 0.15       # reverse this far after a bump [m]
     backup_speed_m_s: 0.1

@@ -6,13 +6,13 @@ with the speed) and at `cruise_speed_m_s` where the way ahead (`driven_ahead_m` 
 heading) lies on the path it has driven (the body has been there), with a turn rate
 proportional to the heading error; turns in place (zero speed, constant turn rate) when the
 error exceeds `turn_in_place_rad` until it is below `resume_drive_rad`, keeping the
-direction it began to turn in while the error is above `turn_commit_rad` (a goal behind the
-robot is as far either way round: the sign of a heading error near 180 deg flips with
-odometry noise, and following it reversed turns mid-way); the turn rate is capped at
-`explore_turn_rate_rad_s` where the way is new (the end-effectors, 0.24 m from the centre,
-sweep into unknown walls too); ramps the speed references linearly. On a bump (a contact
-event from a compliant end-effector) it stops (braking at `bump_decel_m_s2`) and backs up by
-odometry along the path it drove before the bump (the rear steered onto it, gain
+direction it began to turn in while the error is above `turn_commit_rad` (off by default; a
+goal behind the robot is as far either way round: the sign of a heading error near 180 deg
+flips with odometry noise, and following it reverses turns mid-way); the turn rate is capped
+at `explore_turn_rate_rad_s` where the way is new (the end-effectors, 0.24 m from the
+centre, sweep into unknown walls too); ramps the speed references linearly. On a bump (a
+contact event from a compliant end-effector) it stops (braking at `bump_decel_m_s2`) and
+backs up by odometry along the path it drove before the bump (the rear steered onto it, gain
 `backup_turn_gain_per_s`, at most `backup_max_turn_rate_rad_s`, turning in place where the
 path driven turned in place; 0 reverses straight): nothing senses behind, and only where the
 body has been is known to be clear. It reverses `backup_distance_m` and on until the circle
@@ -73,7 +73,9 @@ class NavigatorConfig:
     turn_in_place_rad: float = 0.7
     resume_drive_rad: float = 0.25
     turn_in_place_rate_rad_s: float = 0.3
-    turn_commit_rad: float = 1.6  # turning in place keeps its direction above this (pi: off)
+    # turning in place keeps its direction while the error is above this; pi: off (the
+    # default: with 1.6 maze 1 turned in place against a wall for 880 s, README issue 6)
+    turn_commit_rad: float = math.pi
     linear_accel_m_s2: float = 0.4
     linear_decel_m_s2: float = 1.0
     bump_decel_m_s2: float = 3.0
