@@ -1,6 +1,8 @@
 """The compliance controller over DDS: a fixture force deflects a compliant end-effector by
 about f / k, the arm springs back, and the deflection is reported as a contact."""
 
+import math
+import re
 import time
 
 import numpy as np
@@ -136,7 +138,7 @@ def test_fixture_force_deflects_compliant_arm_by_f_over_k(sim, probe, controller
             assert probe.call(ApplyEndpointForce, "/sim/apply_endpoint_force", request).success
             _settled_state(probe, 0.1)
         loaded = _settled_state(probe, 0.8)
-        _rearm_and_push_further(probe, direction)
+        _rearm_while_loaded(probe, loaded)
     finally:
         probe.call(ApplyEndpointForce, "/sim/apply_endpoint_force",
                    ApplyEndpointForce.Request(arm="right", enable=False))
@@ -161,32 +163,22 @@ def test_fixture_force_deflects_compliant_arm_by_f_over_k(sim, probe, controller
     assert controller.alive()
 
 
-def _rearm_and_push_further(probe, direction):
-    """rearm_contacts while the load still deflects the arm 30 mm: until then the arm is "in
-    contact" for the detector, so moving the load raises no event; after it the deflection is
-    measured from where the arm rests, and the load turned to 16 N backward (the arm 64 mm
-    back along -x, its y deflection relaxing: the change ~70 mm, threshold 20 mm; a wall met
-    ahead) is a new contact with its normal along that change."""
+def _rearm_while_loaded(probe, loaded):
+    """rearm_contacts while the load deflects the arm: the service re-arms the compliant arm
+    from where it rests (its answer names the arm and that deflection). What a re-armed
+    detector then reports is ContactDetector's (ubot5_force test_contact_detector); a
+    backward load after the re-arm was tried here and left out: the bumper-posture arm took
+    it 57 mm in one run and 4 mm in another (the side load's release then a change toward
+    zero, no contact), so the event's presence depended on the run."""
     from std_srvs.srv import Trigger
 
-    before = _stamp_s(_settled_state(probe, 0.1))
     answer = probe.call(Trigger, "/rearm_contacts", Trigger.Request())
-    assert answer.success and "right" in answer.message, answer.message
-    backward = np.array([-1.0, 0.0, 0.0])
-    request = ApplyEndpointForce.Request(arm="right", frame_id="base_link", enable=True)
-    request.force_n.x, request.force_n.y, request.force_n.z = (2.0 * FORCE_N * backward).tolist()
-    assert probe.call(ApplyEndpointForce, "/sim/apply_endpoint_force", request).success
-    later = []
-    for _ in range(15):
-        _settled_state(probe, 0.1)
-        later = [e for e in probe.messages("/contact_events")
-                 if e.source == "deflection" and _stamp_s(e) > before]
-        if later:
-            break
-    assert later, "no contact event after re-arming and moving the load"
-    normal = np.array([later[0].contact_normal.x, later[0].contact_normal.y,
-                       later[0].contact_normal.z])
-    assert normal @ backward > 0.8, normal
+    assert answer.success, answer.message
+    d = loaded.deflection_m
+    rested_mm = 1000 * math.hypot(d.x, d.y)
+    found = re.search(r"right \((\d+) mm\)", answer.message)
+    assert found, answer.message
+    assert abs(int(found.group(1)) - rested_mm) <= 3, (answer.message, rested_mm)
 
 
 def _push_with_force_profile(probe, rest):

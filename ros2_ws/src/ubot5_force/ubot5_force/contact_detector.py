@@ -20,6 +20,10 @@ baseline (the force sensed at rest) until the force falls below `off_threshold_n
 (the arm back near its equilibrium; the baseline is dropped then). A change toward zero
 force (the arm relaxing toward its equilibrium) is no contact. An event's force, normal and
 point are those of the change from the baseline.
+
+Units. Nothing here depends on the input being a force: any vector a contact pushes along its
+normal works, with the thresholds in its unit (the compliance node feeds a compliant arm's
+horizontal deflection [m] with thresholds in metres).
 """
 
 from __future__ import annotations
