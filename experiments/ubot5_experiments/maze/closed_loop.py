@@ -38,6 +38,9 @@ FORCE_WINDOW_SAMPLES = int(round(0.01 * PHYSICS_RATE_HZ))
 # below EPISODE_LOG_MIN_N are not logged (grazes).
 EPISODE_GAP_S = 0.02
 EPISODE_LOG_MIN_N = 3.0
+# Balancing, a body held by a wall pitches onto it while the axle rolls back: only motion
+# along the heading is progress for the navigator's stall rules and back-up distance.
+BALANCE_NAVIGATOR = {"progress_along_heading": True}
 
 
 @dataclass
@@ -299,7 +302,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         planner.set_goals([maze.goal_m])
         planner.set_start(*maze.start_m)
         guide = PlannerGuide(planner)
-        navigator = Navigator(guide, NavigatorConfig(**settings.navigator))
+        navigator = Navigator(guide, NavigatorConfig(
+            **{**(BALANCE_NAVIGATOR if settings.balance else {}), **settings.navigator}))
         truth = TruthRecorder(sim)
         odometry = sim.odometry
         truth.context = lambda: {

@@ -234,6 +234,58 @@ def test_driving_held_where_no_end_effector_feels_it_is_a_bump():
     assert nav.state == "backing_up"  # and it backs off as after any bump
 
 
+def _rolling_back(robot, speed_m_s=0.02):
+    """The body held by an obstacle ahead, its axle rolling backward at `speed_m_s` whatever
+    is commanded (a balancing base pitching onto the obstacle)."""
+    def move(v, w, dt):
+        robot.pose[0] -= speed_m_s * math.cos(robot.pose[2]) * dt
+        robot.pose[1] -= speed_m_s * math.sin(robot.pose[2]) * dt
+    robot.move = move
+
+
+@pytest.mark.parametrize("along_heading", [False, True])
+def test_rolling_back_while_driving_is_a_stall_only_along_the_heading(along_heading):
+    planner = HarmonicPlanner()
+    planner.set_goals([(2.0, 0.0)])
+    planner.set_start(-1.5, 0.0)
+    nav = Navigator(PlannerGuide(planner), NavigatorConfig(
+        **ONE_SPEED, drive_stall_s=1.5, progress_along_heading=along_heading))
+    robot = Kinematic(-1.0, 0.0, 0.0)
+    nav.start(0.0, robot.pose)
+    _run(nav, robot, 2.0)
+    assert nav.state == "driving" and nav.stats.bumps == 0
+    _rolling_back(robot)  # 3 cm per 1.5 s the wrong way: "moved" 1 cm, but never forward
+    outputs, _ = _run(nav, robot, 5.0, t0=2.0, until=lambda: nav.state == "bumped")
+    if along_heading:
+        assert nav.state == "bumped" and "no end-effector" in nav.message
+        assert 1.5 <= len(outputs) * 0.02 <= 1.5 + 0.1
+    else:
+        assert nav.state == "driving" and nav.stats.bumps == 0
+
+
+@pytest.mark.parametrize("along_heading", [False, True])
+def test_rolling_forward_while_reversing_is_no_distance_reversed(along_heading):
+    config = NavigatorConfig(**ONE_SPEED, backup_stall_s=2.0, backup_distance_m=0.05,
+                             turn_clearance_m=0.0, progress_along_heading=along_heading)
+    nav, robot = _bumped_navigator(config, [0.19, 0.0, 0.3])
+    _rolling_back(robot, -0.03)  # the rear on a wall: the axle rolls forward
+    states = []
+    t = 0.0
+    for _ in range(int(10.0 / 0.02)):
+        out = nav.update(t, robot.pose)
+        states.append((t, out.state))
+        robot.move(out.linear_m_s, out.angular_rad_s, 0.02)
+        t += 0.02
+        if out.state in ("driving", "turning", "no_path"):
+            break
+    backing = [t for t, state in states if state == "backing_up"]
+    assert backing and nav.state in ("driving", "turning")
+    if along_heading:  # blocked behind: it ends at the stall time, having gained nothing
+        assert 2.0 - 0.05 <= backing[-1] - backing[0] <= 2.0 + 0.1
+    else:  # 5 cm "reversed" (forward) well before the stall time
+        assert backing[-1] - backing[0] < 2.0
+
+
 def test_approach_speed_near_walls_felt_before():
     config = NavigatorConfig(cruise_speed_m_s=0.2, explore_speed_m_s=0.2,
                              approach_speed_m_s=0.08, approach_distance_m=0.6)

@@ -91,6 +91,11 @@ class NavigatorConfig:
     wall_patch_half_length_m: float = 0.25  # a contact stands for this much wall each side
     approach_speed_m_s: float = 0.2  # = cruise: no slow-down
     approach_distance_m: float = 0.5
+    # The stall rules' progress and the distance reversed: False, any motion by odometry
+    # (wheel servos never roll against the command); True, only motion along the heading the
+    # way commanded (forward driving, backward reversing): a balancing base held at its body
+    # pitches onto the obstacle and its axle rolls the other way (README, issue 8)
+    progress_along_heading: bool = False
 
     def __post_init__(self):
         for name, value in self.__dict__.items():
@@ -201,12 +206,15 @@ class Navigator:
         self._start_time: float | None = None
         self._state_since = 0.0
         self._backup_from: tuple[float, float] | None = None
+        self._along_m = 0.0  # odometry path along the heading, forward positive [m]
+        self._backup_from_along = 0.0
         self._backup_progress = (0.0, 0.0)  # (distance reversed [m], when it last grew [s])
         self._wall_points: list[tuple[float, float]] = []  # felt walls, grid frame [m]
         self._wall_tangents: list[tuple[float, float]] = []
         self._driven: list[tuple[float, float]] = []  # the path driven, every 5 cm [m]
         self.stall_contact: Contact | None = None  # the last stall bump (for the node to send)
-        self._drive_progress: tuple[float, float, float] | None = None  # x, y [m], since [s]
+        # x, y [m], since [s], _along_m then [m]
+        self._drive_progress: tuple[float, float, float, float] | None = None
         self._retrace = 0  # reversing: index of the driven path's point the rear heads for
         self._exploring = False  # this cycle drives where the way ahead is new
         self._backup_turning = False  # reversing: turning in place onto the path driven
@@ -254,6 +262,10 @@ class Navigator:
         dt = 0.0 if self._last_time is None else max(0.0, now_s - self._last_time)
         if self._last_pose is not None and self.state not in ("idle",):
             self.stats.distance_m += math.hypot(x - self._last_pose[0], y - self._last_pose[1])
+        if self._last_pose is not None:
+            last_x, last_y, last_yaw = self._last_pose
+            mid_yaw = last_yaw + math.remainder(yaw - last_yaw, 2 * math.pi) / 2
+            self._along_m += (x - last_x) * math.cos(mid_yaw) + (y - last_y) * math.sin(mid_yaw)
         self._last_pose, self._last_time = (x, y, yaw), now_s
         if self.state != "idle" and (not self._driven or math.hypot(
                 x - self._driven[-1][0], y - self._driven[-1][1]) >= DRIVEN_SPACING_M):
@@ -280,13 +292,17 @@ class Navigator:
             moving = abs(self._linear.value) > self.config.stopped_speed_m_s
             if not moving and now_s - self._state_since >= self.config.stop_settle_s:
                 self._backup_from = (x, y)
+                self._backup_from_along = self._along_m
                 self._backup_progress = (0.0, now_s)
                 self._retrace = len(self._driven) - 1
                 self._backup_turning = False
                 self._set("backing_up", now_s, "backing up")
         elif self.state == "backing_up":
-            travelled = math.hypot(x - self._backup_from[0], y - self._backup_from[1])
             c = self.config
+            if c.progress_along_heading:
+                travelled = max(0.0, self._backup_from_along - self._along_m)
+            else:
+                travelled = math.hypot(x - self._backup_from[0], y - self._backup_from[1])
             if travelled >= self._backup_progress[0] + 0.01:
                 self._backup_progress = (travelled, now_s)
             target_w, retraced, in_place = self._backup_turn(x, y, yaw)
@@ -341,13 +357,20 @@ class Navigator:
 
     def _blocked_ahead(self, now_s: float, x: float, y: float) -> bool:
         """Driving forward (speed reference at least `stopped_speed_m_s`) that gains < 1 cm by
-        odometry in `drive_stall_s`: something holds the body where no end-effector feels it
-        (a wall end between the spheres)."""
+        odometry in `drive_stall_s` (with `progress_along_heading`: 1 cm forward along the
+        heading): something holds the body where no end-effector feels it (a wall end
+        between the spheres)."""
         c = self.config
         anchor = self._drive_progress
+        if anchor is None:
+            gained = math.inf
+        elif c.progress_along_heading:
+            gained = self._along_m - anchor[3]
+        else:
+            gained = math.hypot(x - anchor[0], y - anchor[1])
         if (self.state != "driving" or self._linear.value < c.stopped_speed_m_s
-                or anchor is None or math.hypot(x - anchor[0], y - anchor[1]) >= 0.01):
-            self._drive_progress = (x, y, now_s)
+                or gained >= 0.01):
+            self._drive_progress = (x, y, now_s, self._along_m)
             return False
         if c.drive_stall_s > 0 and now_s - anchor[2] >= c.drive_stall_s:
             self._drive_progress = None
