@@ -18,7 +18,9 @@ peak contact force <= 10 N. `--jobs` up to 2 (processes); maze seeds are
 `--balance`: the same mazes with the robot balancing on its two wheels (the balance
 controller core tracks the navigator's twist; issue 8); adds `falls` (a fall ends the trial)
 and `leaning_on_a_wall` (trials ended because the controller reported the robot leaning on
-a wall for 10 s: it cannot get up by itself).
+a wall for 10 s: it cannot get up by itself). Balancing defaults (`closed_loop.
+balancing_defaults`; each overridable with --navigator / --compliance / --trial-setting):
+progress_along_heading=1, yield_bias_n=2, rearm_detector=1.
 Pass `--json results/maze_balance.json --plots results/maze_balance` to keep the drive-mode
 results.
 """
@@ -126,8 +128,8 @@ def _trial_overrides(items) -> dict:
 
     from ubot5_experiments.maze.closed_loop import TrialSettings
 
-    kinds = {f.name: f.type for f in fields(TrialSettings)
-             if f.type in ("bool", "int", "float")}
+    kinds = {f.name: f.type.removesuffix(" | None") for f in fields(TrialSettings)
+             if f.type.removesuffix(" | None") in ("bool", "int", "float")}
     out = {}
     for name, value in _overrides(items).items():
         if name not in kinds or isinstance(value, tuple):

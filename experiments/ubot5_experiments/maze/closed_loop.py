@@ -38,9 +38,13 @@ FORCE_WINDOW_SAMPLES = int(round(0.01 * PHYSICS_RATE_HZ))
 # below EPISODE_LOG_MIN_N are not logged (grazes).
 EPISODE_GAP_S = 0.02
 EPISODE_LOG_MIN_N = 3.0
-# Balancing, a body held by a wall pitches onto it while the axle rolls back: only motion
-# along the heading is progress for the navigator's stall rules and back-up distance.
+# Balancing defaults (README, "The missions while balancing"). A body held by a wall pitches
+# onto it while the axle rolls back: only motion along the heading is progress for the
+# navigator's stall rules and back-up distance. The balancing base pushes a wall softly, which
+# an arm held by joint static friction carries unsensed: the yield bias breaks it free, and
+# the detector re-arms after each re-plan (TrialSettings.compliance, rearm_detector).
 BALANCE_NAVIGATOR = {"progress_along_heading": True}
+BALANCE_COMPLIANCE = {"yield_bias_n": 2.0}
 
 
 @dataclass
@@ -57,7 +61,7 @@ class TrialSettings:
     # Re-arm the contact detector each time the navigator drives on after a re-plan, from the
     # force each arm senses then (an arm held off its equilibrium by joint friction after a
     # bump would otherwise stay "in contact" and hide the next wall; ContactDetector.rearm)
-    rearm_detector: bool = False
+    rearm_detector: bool | None = None  # None: on balancing, off in drive mode
     settle_s: float = 1.5
     grid_cells: int = 75
     snapshot_period_s: float = 1.0
@@ -66,9 +70,10 @@ class TrialSettings:
     posture: dict = field(default_factory=dict)  # joint name -> [rad] over the bumper posture
     # ComplianceConfig fields to change. {"yield_bias_n": 2.0} with rearm_detector: the
     # yield bias leans the joints' rest friction compensation backward, so a wall met ahead
-    # breaks the arm free instead of meeting it held by static friction; off by default
-    # (mazes 0, 3, 4, 6 peak at 9.0 N mean instead of 14.7 N, but maze 11 no longer arrives
-    # and maze 15 takes 830 s instead of 442 s: README, issue 6)
+    # breaks the arm free instead of meeting it held by static friction; off by default in
+    # drive mode (mazes 0, 3, 4, 6 peak at 9.0 N mean instead of 14.7 N, but maze 11 no
+    # longer arrives and maze 15 takes 830 s instead of 442 s: README, issue 6), on balancing
+    # (BALANCE_COMPLIANCE)
     compliance: dict = field(default_factory=dict)
     # ArmSweepConfig fields to change ({"period_s": 0.0}: no sweep); the sweep's equilibrium
     # moves at `sweep_equilibrium_speed_m_s` toward each new target
@@ -117,6 +122,16 @@ def bumper_posture() -> dict:
         Path(get_package_share_directory("ubot5_force")) / "config" / "bumper_posture.yaml")
     data = yaml.safe_load(path.read_text())["bumper_posture"]
     return dict(zip(data["joint_names"], data["positions_rad"]))
+
+
+def balancing_defaults(settings: TrialSettings) -> TrialSettings:
+    """The settings with the balancing defaults under the fields not set explicitly."""
+    from dataclasses import replace
+
+    return replace(settings, navigator={**BALANCE_NAVIGATOR, **settings.navigator},
+                   compliance={**BALANCE_COMPLIANCE, **settings.compliance},
+                   rearm_detector=(True if settings.rearm_detector is None
+                                   else settings.rearm_detector))
 
 
 class TruthRecorder:
@@ -264,6 +279,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
     from ubot5_experiments.maze.scoring import shortest_path_m
 
     settings = settings or TrialSettings()
+    if settings.balance:
+        settings = balancing_defaults(settings)
     maze = generate_maze(seed)
     posture = {**bumper_posture(), **settings.posture}
     if settings.balance:
@@ -302,8 +319,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         planner.set_goals([maze.goal_m])
         planner.set_start(*maze.start_m)
         guide = PlannerGuide(planner)
-        navigator = Navigator(guide, NavigatorConfig(
-            **{**(BALANCE_NAVIGATOR if settings.balance else {}), **settings.navigator}))
+        navigator = Navigator(guide, NavigatorConfig(**settings.navigator))
         truth = TruthRecorder(sim)
         odometry = sim.odometry
         truth.context = lambda: {
