@@ -44,6 +44,12 @@ MAZE_COMPLIANCE: dict = {"yield_bias_n": 2.0}
 # below EPISODE_LOG_MIN_N are not logged (grazes).
 EPISODE_GAP_S = 0.02
 EPISODE_LOG_MIN_N = 3.0
+# Balancing defaults over the maze's (README, "The missions while balancing"). A body held by
+# a wall pitches onto it while the axle rolls back: only motion along the heading is progress
+# for the navigator's stall rules and back-up distance. (The balancing base pushes a wall
+# softly, which an arm held by joint static friction carries unsensed: MAZE_COMPLIANCE's
+# yield bias and the re-arm matter there too.)
+BALANCE_NAVIGATOR = {"progress_along_heading": True}
 
 
 @dataclass
@@ -118,6 +124,13 @@ def bumper_posture() -> dict:
         Path(get_package_share_directory("ubot5_force")) / "config" / "bumper_posture.yaml")
     data = yaml.safe_load(path.read_text())["bumper_posture"]
     return dict(zip(data["joint_names"], data["positions_rad"]))
+
+
+def balancing_defaults(settings: TrialSettings) -> TrialSettings:
+    """The settings with the balancing defaults under the fields not set explicitly."""
+    from dataclasses import replace
+
+    return replace(settings, navigator={**BALANCE_NAVIGATOR, **settings.navigator})
 
 
 class TruthRecorder:
@@ -265,6 +278,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
     from ubot5_experiments.maze.scoring import shortest_path_m
 
     settings = settings or TrialSettings()
+    if settings.balance:
+        settings = balancing_defaults(settings)
     maze = generate_maze(seed)
     posture = {**bumper_posture(), **settings.posture}
     if settings.balance:

@@ -1,0 +1,25 @@
+"""The maze trial's defaults: the yield bias and the re-arm in both modes, the balancing
+navigator option under the explicit settings only."""
+
+from ubot5_experiments.maze.closed_loop import MAZE_COMPLIANCE, TrialSettings, balancing_defaults
+from ubot5_experiments.maze_experiment import _trial_overrides
+
+
+def test_balancing_defaults_fill_only_what_is_not_set():
+    filled = balancing_defaults(TrialSettings(balance=True))
+    assert filled.navigator == {"progress_along_heading": True}
+    assert filled.rearm_detector is True
+    explicit = balancing_defaults(TrialSettings(
+        balance=True, rearm_detector=False, compliance={"yield_bias_n": 0.0},
+        navigator={"progress_along_heading": False, "explore_speed_m_s": 0.03}))
+    assert explicit.rearm_detector is False
+    assert explicit.compliance == {"yield_bias_n": 0.0}
+    assert explicit.navigator == {"progress_along_heading": False, "explore_speed_m_s": 0.03}
+
+
+def test_the_maze_runs_the_yield_bias_and_the_re_arm_unless_told_otherwise():
+    assert MAZE_COMPLIANCE == {"yield_bias_n": 2.0}
+    assert TrialSettings().rearm_detector
+    assert not TrialSettings().navigator  # drive mode: no balancing navigator option
+    assert _trial_overrides(["rearm_detector=0"]) == {"rearm_detector": False}
+    assert _trial_overrides(["rearm_detector=1"]) == {"rearm_detector": True}
