@@ -128,8 +128,8 @@ def _trial_overrides(items) -> dict:
 
     from ubot5_experiments.maze.closed_loop import TrialSettings
 
-    kinds = {f.name: f.type.removesuffix(" | None") for f in fields(TrialSettings)
-             if f.type.removesuffix(" | None") in ("bool", "int", "float")}
+    kinds = {f.name: f.type for f in fields(TrialSettings)
+             if f.type in ("bool", "int", "float")}
     out = {}
     for name, value in _overrides(items).items():
         if name not in kinds or isinstance(value, tuple):
