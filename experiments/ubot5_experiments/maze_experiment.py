@@ -79,7 +79,8 @@ def _trial(args):
     summary = {"seed": maze_seed, "success": result.success, "state": result.state,
                "time_s": result.time_s, "driven_m": result.driven_m,
                "shortest_m": result.shortest_m, "path_ratio": result.path_ratio,
-               "bumps": result.bumps, "body_collisions": result.body_collisions,
+               "bumps": result.bumps, "turn_stalls": result.turn_stalls,
+               "body_collisions": result.body_collisions,
                "body_collision_links": result.body_collision_links,
                "body_collision_episodes": result.body_collision_episodes,
                "peak_contact_force_n": result.peak_contact_force_n,
@@ -201,6 +202,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "median_time_s": statistics.median(r["time_s"] for r in successes) if successes
         else math.nan,
         "median_bumps": statistics.median(r["bumps"] for r in results),
+        "turn_stalls": int(sum(r.get("turn_stalls", 0) for r in results)),
         "median_odometry_error_m": statistics.median(r["odometry_error_m"] for r in results),
         "median_solve_ms": statistics.median(r["solve_ms_median"] for r in results),
         "time_limit_s": time_limit, "maze_seeds": seeds, "per_trial": results,

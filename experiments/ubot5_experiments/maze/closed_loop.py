@@ -109,6 +109,7 @@ class TrialResult:
     message: str = ""
     falls: int = 0
     touch_episodes: list = field(default_factory=list)  # end-effector contacts >= 3 N
+    turn_stalls: int = 0  # turns in place that got nowhere (NavigatorConfig.turn_stall_s)
 
     @property
     def path_ratio(self) -> float:
@@ -403,7 +404,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             state=("fallen" if base.fallen else "leaning on a wall" if base.leaning
                    else navigator.state), falls=int(base.fallen),
             time_s=sim.time_s - t0, driven_m=driven, shortest_m=shortest_path_m(maze),
-            bumps=navigator.stats.bumps, body_collisions=truth.collision_events,
+            bumps=navigator.stats.bumps, turn_stalls=navigator.stats.turn_stalls,
+            body_collisions=truth.collision_events,
             body_collision_links=sorted(truth.collision_links),
             body_collision_episodes=truth.episodes,
             touch_episodes=truth.finish_touch_episodes(),

@@ -13,6 +13,8 @@ navigator_node:
     resume_drive_rad: 0.25        # ... until it is below this [rad]
     turn_in_place_rate_rad_s: 0.3
     turn_commit_rad: 3.141592653589793  # keep the turn direction above this error [rad] (pi: off)
+    turn_stall_s: 3.0             # a turn in place gaining < turn_stall_rad in this long is
+    turn_stall_rad: 0.05          # blocked: turn the other way, then back up (0 s: off)
     linear_accel_m_s2: 0.4        # speed reference ramp [m/s^2]
     backup_distance_m: 0.15       # reverse this far after a bump [m]
     backup_speed_m_s: 0.1

@@ -427,9 +427,9 @@ class _GoalBehind:
 @pytest.mark.parametrize("commit_rad, turns", [(1.6, True), (0.0, True), (math.pi, False)])
 def test_turning_in_place_keeps_its_direction_while_the_goal_is_behind(commit_rad, turns):
     """With the commitment the robot turns one way round (its yaw grows steadily to face the
-    goal); without it (`turn_commit_rad` pi: every error is below it) the flipping error
-    reverses the turn every 0.2 s and it stays facing away."""
-    nav = Navigator(_GoalBehind(), NavigatorConfig(turn_commit_rad=commit_rad))
+    goal); without it (`turn_commit_rad` pi: every error is below it) and without the turn
+    stall rule the flipping error reverses the turn every 0.2 s and it stays facing away."""
+    nav = Navigator(_GoalBehind(), NavigatorConfig(turn_commit_rad=commit_rad, turn_stall_s=0.0))
     robot = Kinematic(yaw=0.0)
     nav.start(0.0, robot.pose)
     outputs, _ = _run(nav, robot, 15.0)
@@ -443,3 +443,86 @@ def test_turning_in_place_keeps_its_direction_while_the_goal_is_behind(commit_ra
         assert turned < 0.3
         assert all(o.state == "turning" for o in outputs)
 
+
+
+def test_a_turn_flipping_about_the_goal_behind_is_a_turn_stall_and_then_goes_one_way():
+    """The livelock above with the turn stall rule on (the default): 3 s without 0.05 rad
+    of yaw gained, then one way round to face the goal."""
+    nav = Navigator(_GoalBehind(), NavigatorConfig())
+    robot = Kinematic(yaw=0.0)
+    nav.start(0.0, robot.pose)
+    _run(nav, robot, 20.0)
+    assert nav.stats.turn_stalls == 1
+    assert abs(math.remainder(robot.pose[2], 2 * math.pi)) > math.pi - 0.3
+    assert nav.state == "driving"
+
+
+class _FixedHeading(_GoalBehind):
+    def __init__(self, heading_rad):
+        super().__init__()
+        self.heading_rad = heading_rad
+
+    def heading(self, x_m, y_m):
+        return self.heading_rad
+
+
+def _turn_blocked(robot, blocked_sign):
+    """Turning toward `blocked_sign` (+1 left, -1 right, 0 both) gets nowhere: an arm
+    resting on a wall on that side."""
+    def move(v, w, dt):
+        Kinematic.move(robot, v, 0.0 if blocked_sign == 0 or w * blocked_sign > 0 else w, dt)
+    robot.move = move
+
+
+def test_a_turn_blocked_one_way_turns_the_other_way_round():
+    config = NavigatorConfig(turn_stall_s=3.0)
+    nav = Navigator(_FixedHeading(2.0), config)  # 2 rad to the left
+    robot = Kinematic(yaw=0.0)
+    _turn_blocked(robot, +1)
+    nav.start(0.0, robot.pose)
+    outputs, _ = _run(nav, robot, 40.0,
+                      until=lambda: nav.state == "driving" and nav.stats.turn_stalls)
+    assert nav.stats.turn_stalls == 1 and nav.state == "driving"
+    rates = [o.angular_rad_s for o in outputs if o.state == "turning"]
+    turning = [r for r in rates if r != 0.0]
+    assert turning[0] > 0 and turning[-1] < 0  # began left, ended turning right
+    assert abs(math.remainder(robot.pose[2] - 2.0, 2 * math.pi)) < config.resume_drive_rad + 0.05
+    # the stall came after turn_stall_s of turning left (with the ramp up), not before
+    first_right = next(i for i, r in enumerate(rates) if r < 0)
+    assert 3.0 <= first_right * 0.02 <= 3.0 + 0.2
+
+
+def test_a_turn_blocked_both_ways_backs_up_and_replans():
+    guide = _FixedHeading(0.0)
+    nav = Navigator(guide, NavigatorConfig(turn_stall_s=3.0))
+    robot = Kinematic(yaw=0.0)
+    nav.start(0.0, robot.pose)
+    _, t = _run(nav, robot, 5.0)  # 0.6 m driven: known clear behind
+    guide.heading_rad = 2.0
+    _turn_blocked(robot, 0)
+    x_turned = robot.pose[0]
+    states = []
+    _run(nav, robot, 30.0, t0=t, on_step=lambda t, r, n: states.append(n.state),
+         until=lambda: nav.stats.replans >= 2)
+    assert nav.stats.turn_stalls == 2 and nav.stats.bumps == 0
+    assert states.index("bumped") * 0.02 == pytest.approx(6.0, abs=0.3)
+    assert "backing_up" in states and nav.state == "driving"  # re-planned, on again
+    assert robot.pose[0] < x_turned - 0.1  # reversed along the path driven
+
+
+def test_a_blocked_turn_in_place_while_backing_up_ends_the_back_up():
+    nav, robot, _ = _bumped_after_an_l(25)  # reversing round its corner turns in place
+    blocked = {"on": False}
+
+    def move(v, w, dt):
+        if abs(v) < 1e-9 and abs(w) > 0:
+            blocked["on"] = True  # the first turn in place: blocked from here on
+        if not blocked["on"]:
+            Kinematic.move(robot, v, w, dt)
+    robot.move = move
+    states = []
+    _run(nav, robot, 30.0, on_step=lambda t, r, n: states.append(n.state),
+         until=lambda: nav.state in ("driving", "turning"))
+    assert blocked["on"] and nav.stats.turn_stalls == 1
+    assert nav.state in ("driving", "turning")
+    assert nav.stats.inserted_contacts >= 1

@@ -76,6 +76,12 @@ class NavigatorConfig:
     # turning in place keeps its direction while the error is above this; pi: off (the
     # default: with 1.6 maze 1 turned in place against a wall for 880 s, README issue 6)
     turn_commit_rad: float = math.pi
+    # Turning in place that gains < turn_stall_rad of yaw in turn_stall_s (0: off) is blocked
+    # (an arm or the body resting on a wall, or a heading error flipping sign about 180 deg):
+    # it turns the other way round; blocked that way too, it backs up and re-plans. While
+    # backing up, a blocked turn in place ends the back-up.
+    turn_stall_s: float = 3.0
+    turn_stall_rad: float = 0.05
     linear_accel_m_s2: float = 0.4
     linear_decel_m_s2: float = 1.0
     bump_decel_m_s2: float = 3.0
@@ -151,6 +157,7 @@ class NavigatorStats:
     elapsed_s: float = 0.0
     replans: int = 0
     inserted_contacts: int = 0
+    turn_stalls: int = 0  # turns in place that got nowhere (see NavigatorConfig.turn_stall_s)
 
 
 class PlannerGuide:
@@ -224,6 +231,8 @@ class Navigator:
         self._exploring = False  # this cycle drives where the way ahead is new
         self._backup_turning = False  # reversing: turning in place onto the path driven
         self._turn_sign = 0.0  # turning in place: the direction it began in (+1 left)
+        self._turn_forced = False  # ... kept to the end of the turn (after a turn stall)
+        self._turn_progress: tuple[float, float] | None = None  # (yaw [rad], since [s])
 
     # -- commands ----------------------------------------------------------------------------
     def start(self, now_s: float, pose) -> None:
@@ -292,6 +301,14 @@ class Navigator:
                                 "body")
                 self.stall_contact = self._contacts[-1]
                 self.message = "blocked ahead where no end-effector felt it"
+            elif self.state == "turning" and self._turn_stalled(now_s, yaw):
+                self.stats.turn_stalls += 1
+                if self._turn_forced:
+                    self._set("bumped", now_s, "blocked turning in place either way")
+                else:
+                    self._turn_sign = -self._turn_sign
+                    self._turn_forced = True
+                    self.message = "blocked turning in place: turning the other way round"
             else:
                 target_v, target_w = self._follow(now_s, x, y, yaw)
         elif self.state == "bumped":
@@ -312,9 +329,14 @@ class Navigator:
             if travelled >= self._backup_progress[0] + 0.01:
                 self._backup_progress = (travelled, now_s)
             target_w, retraced, in_place = self._backup_turn(x, y, yaw)
+            turn_blocked = False
             if in_place:
                 self._backup_progress = (self._backup_progress[0], now_s)
-            stalled = now_s - self._backup_progress[1] >= c.backup_stall_s
+                turn_blocked = self._turn_stalled(now_s, yaw)
+                self.stats.turn_stalls += turn_blocked
+            else:
+                self._turn_progress = None
+            stalled = now_s - self._backup_progress[1] >= c.backup_stall_s or turn_blocked
             if stalled or retraced or travelled >= c.max_backup_distance_m or (
                     travelled >= c.backup_distance_m
                     and self.wall_clearance_m(x, y) >= c.turn_clearance_m):
@@ -443,11 +465,27 @@ class Navigator:
 
     def _turn_in_place_rate(self, error_rad: float) -> float:
         """Turn rate in place [rad/s] for a heading error: the direction it began in while
-        the error is above `turn_commit_rad`, else toward the error."""
+        the error is above `turn_commit_rad` (to the end of the turn after a turn stall),
+        else toward the error."""
         c = self.config
-        if self._turn_sign == 0.0 or abs(error_rad) < c.turn_commit_rad:
+        if self._turn_sign == 0.0 or (abs(error_rad) < c.turn_commit_rad
+                                      and not self._turn_forced):
             self._turn_sign = math.copysign(1.0, error_rad)
         return self._turn_sign * c.turn_in_place_rate_rad_s
+
+    def _turn_stalled(self, now_s: float, yaw_rad: float) -> bool:
+        """Turning in place: True when the yaw moved less than `turn_stall_rad` from where
+        it was `turn_stall_s` ago (the clock restarts then)."""
+        c = self.config
+        anchor = self._turn_progress
+        if anchor is None or abs(math.remainder(yaw_rad - anchor[0], 2 * math.pi)) >= (
+                c.turn_stall_rad):
+            self._turn_progress = (yaw_rad, now_s)
+            return False
+        if c.turn_stall_s > 0 and now_s - anchor[1] >= c.turn_stall_s:
+            self._turn_progress = (yaw_rad, now_s)
+            return True
+        return False
 
     def _replan(self, now_s: float, pose) -> bool:
         """Ask the guide for a path; True once it answered (path or no path)."""
@@ -467,6 +505,8 @@ class Navigator:
     def _set(self, state: str, now_s: float, message: str) -> None:
         if state != self.state:
             self._turn_sign = 0.0
+            self._turn_forced = False
+            self._turn_progress = None
         self.state = state
         self.message = message
         self._state_since = now_s

@@ -96,6 +96,7 @@ class NavigatorNode(Node):
                 turn_in_place_rad=p["turn_in_place_rad"], resume_drive_rad=p["resume_drive_rad"],
                 turn_in_place_rate_rad_s=p["turn_in_place_rate_rad_s"],
                 turn_commit_rad=p["turn_commit_rad"],
+                turn_stall_s=p["turn_stall_s"], turn_stall_rad=p["turn_stall_rad"],
                 linear_accel_m_s2=p["linear_accel_m_s2"], backup_distance_m=p["backup_distance_m"],
                 backup_speed_m_s=p["backup_speed_m_s"], turn_clearance_m=p["turn_clearance_m"],
                 max_backup_distance_m=p["max_backup_distance_m"],
@@ -191,6 +192,13 @@ class NavigatorNode(Node):
                                        "turning in place keeps the direction it began in "
                                        "while the heading error is above this [rad]",
                                        0.0, math.pi),
+            "turn_stall_s": declare("turn_stall_s", d.turn_stall_s,
+                                    "turning in place that gains < turn_stall_rad in this "
+                                    "long is blocked: turn the other way, then back up "
+                                    "(0: off) [s]", 0.0, 60.0),
+            "turn_stall_rad": declare("turn_stall_rad", d.turn_stall_rad,
+                                      "yaw a turn in place must gain in turn_stall_s [rad]",
+                                      0.001, 1.0),
             "linear_accel_m_s2": declare("linear_accel_m_s2", d.linear_accel_m_s2,
                                          "speed reference ramp [m/s^2]", 0.01, 10.0),
             "backup_distance_m": declare("backup_distance_m", d.backup_distance_m,
