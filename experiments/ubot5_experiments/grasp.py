@@ -64,13 +64,20 @@ class _Task:
     pedestal_clearance_m: float | None = None
     placement: bool = False
     target_ahead_m: float | None = None
+    carry_tolerance_m: float | None = None
 
 
 def _extra_args(extra):
     parser = argparse.ArgumentParser(prog="scripts/experiment grasp", add_help=False)
     parser.add_argument("--balance", action="store_true")
-    parser.add_argument("--load-model", choices=("payload", "feedforward", "off"),
-                        default="payload")
+    parser.add_argument("--load-model", choices=("payload", "given", "feedforward", "off"),
+                        default="payload",
+                        help="balancing: the held load in the balance model: the springs' "
+                             "payload estimate, the bucket's given mass, a lean feed-forward, "
+                             "or none")
+    parser.add_argument("--carry-tolerance-m", type=float, default=None,
+                        help="balancing: LQR position tolerance from the squeeze on [m] "
+                             "(default the driving tuning's 0.3)")
     parser.add_argument("--clearance-m", type=float, default=None,
                         help="balancing: torso front to pedestal [m] with the bucket where "
                              "the goal says (default grasp_balance_harness."
@@ -174,6 +181,8 @@ def _run_task(task: _Task):
         return task.index, run_balancing_trial(task.seed, task.spec, None, compliance_config(),
                                                gains, estimator_gains,
                                                load_model=task.load_model,
+                                               given_mass_kg=STANDARD_BUCKET["mass_kg"],
+                                               carry_position_tolerance_m=task.carry_tolerance_m,
                                                pedestal_clearance_m=clearance,
                                                placement=placement)
     log = run_trial(task.seed, task.spec, grasp_settings(), compliance_config(), gains,
@@ -222,7 +231,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     extra = _extra_args(options.extra)
     if extra.balance:
         return _run_balancing(options, progress, specs, gains_path, extra.load_model,
-                              extra.clearance_m, extra.placement, extra.target_ahead_m)
+                              extra.clearance_m, extra.placement, extra.target_ahead_m,
+                              extra.carry_tolerance_m)
     progress.log(f"{trials} trials on robot seed {options.seed}, {options.jobs} job(s); gains "
                  f"{gains_path or 'nominal'}")
     tasks = [_Task(options.seed, i, spec, gains_path) for i, spec in enumerate(specs)]
@@ -323,7 +333,7 @@ PLACEMENT_DRIVE_M = 0.005  # a self-placement that moved the robot more than thi
 
 
 def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m=None,
-                   placement=False, target_ahead_m=None):
+                   placement=False, target_ahead_m=None, carry_tolerance_m=None):
     """The standard bucket at the drawn offsets, grasped while balancing."""
     from ubot5_experiments.grasp_balance_harness import PEDESTAL_CLEARANCE_M
     from ubot5_experiments.grasp_harness import BucketSpec
@@ -337,7 +347,7 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
                  f"{load_model}, torso {100 * clearance_m:.1f} cm from the pedestal, "
                  f"{options.jobs} job(s)")
     tasks = [_Task(options.seed, i, spec, gains_path, True, load_model, clearance_m,
-                   placement, target_ahead_m)
+                   placement, target_ahead_m, carry_tolerance_m)
              for i, spec in enumerate(specs)]
     scores = [None] * trials
     context = multiprocessing.get_context("spawn")
@@ -400,6 +410,7 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
         "pedestal_clearance_m": clearance_m,
         "successes_ignoring_pedestal_contact": sum(s["held_ignoring_pedestal"] for s in scores),
         "load_model": load_model,
+        "carry_position_tolerance_m": carry_tolerance_m,
         "median_probing_drift_m": _median([s.get("probing_drift_m") for s in scores]),
         "max_probing_drift_m": max(s.get("probing_drift_m", 0.0) for s in scores),
         "median_max_drift_m": _median([s.get("max_drift_m") for s in scores]),

@@ -40,6 +40,9 @@ What the robot's software does in addition to the stand-mode grasp, from its own
 - the lift takes the weight up slower than in the stand (`BALANCE_TAKEUP_SPEED_M_S` until
   the hands rose 5 mm, then the stand's speed, which takes the bucket clear of the pedestal
   before it swings back onto it);
+- `load_model="given"`: as "payload", but the mass is the object's as the operator gives it
+  (`given_mass_kg`, with its centre and height), ramped in over `GIVEN_MASS_RAMP_S` from the
+  lift's start; the position is still the hands' (the payload estimator's);
 - `load_model="feedforward"` (the earlier attempt): from the start of the lift on, the
   change of the sensed hand forces since the lift began, rotated into the gravity-aligned
   frame, with the end-effector positions, gives the horizontal force and the moment about
@@ -93,7 +96,12 @@ TETHERED_PHASES = ("squeeze", "lift")  # the integral is frozen in these phases
 # The grasp machine works in the level frame (see `_TiltedSoftware.level_frame`) from the
 # squeeze on, while it holds the object.
 LEVEL_PHASES = ("squeeze", "lift", "hold", "holding", "set_down")
-LOAD_MODELS = ("payload", "feedforward", "off")
+LOAD_MODELS = ("payload", "given", "feedforward", "off")
+# `load_model="given"`: the object's mass as the operator gives it (with its centre and
+# height), ramped into the balance model over this long from the lift's start [s]: the
+# springs' payload estimate reads ~0.2 kg when the bucket leaves its pedestal (the arms'
+# joint friction carries the weight unsensed), so the lean back comes ~1.3 s late.
+GIVEN_MASS_RAMP_S = 1.0
 BALANCE_TAKEUP_SPEED_M_S = 0.01  # until the bucket left the pedestal; the stand: 0.05 m/s
 BALANCE_LIFT_SPEED_M_S = 0.05  # then the stand's
 BALANCE_LIFT_TIMEOUT_S = 20.0
@@ -440,6 +448,7 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                         carry_position_tolerance_m: float | None = None,
                         placement="default", world_frame: bool = False,
                         reach_limit: bool = True, station_keeping: bool = False,
+                        given_mass_kg: float | None = None,
                         progress=None) -> BalanceTrialLog:
     """One grasp of one bucket by the balancing robot `seed`; the log keeps truth apart.
     `settings`: the grasp machine's (default `balance_settings()`); `pedestal_clearance_m`:
@@ -461,6 +470,10 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
 
     if load_model not in LOAD_MODELS:
         raise ValueError(f"load_model must be one of {LOAD_MODELS}, got {load_model!r}")
+    if load_model == "given" and not (given_mass_kg is not None and np.isfinite(given_mass_kg)
+                                      and given_mass_kg > 0.0):
+        raise ValueError(f'load_model "given" needs the object\'s mass > 0 kg, got '
+                         f"{given_mass_kg!r}")
     settings = settings or balance_settings()
     wall0 = time.monotonic()
     ready = load_ready_posture()
@@ -560,13 +573,18 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
             cycle += 1
             if cycle % MACHINE_EVERY == 0:
                 software.estimate_forces(sim.time_s)
-                if load_model == "payload":
+                if load_model in ("payload", "given"):
                     if machine.phase in LOAD_PHASES:
                         if not payload.active:
                             payload.start()
+                            load_since = sim.time_s
                         estimate = payload.update(MACHINE_EVERY / 500.0,
                                                   *software.hand_forces())
-                        controller.set_payload(estimate.mass_kg, estimate.position_base_m)
+                        mass = estimate.mass_kg
+                        if load_model == "given":
+                            mass = given_mass_kg * min(1.0, (sim.time_s - load_since)
+                                                       / GIVEN_MASS_RAMP_S)
+                        controller.set_payload(mass, estimate.position_base_m)
                     elif payload.active:
                         payload.stop()
                         controller.set_payload(0.0)
