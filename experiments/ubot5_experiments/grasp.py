@@ -12,8 +12,10 @@ friction 0.8) with the drawn offsets, grasped by the robot balancing on its whee
 success >= 80 %; adds the base's drift (truth, horizontal, from where the grasp started)
 while probing and overall, falls, and whether the robot leant on the bucket's pedestal (a
 robot propped up by the pedestal is not balancing: no success). `--load-model
-payload|feedforward|off`: how the sensed load enters the balance controller (default
-payload: a point mass at the hands in its model; see `grasp_balance_harness`).
+given|payload|feedforward|off`: how the held load enters the balance controller (default
+given: the standard bucket's mass, ramped in from the lift's start, a point mass at the
+hands; payload: the springs' estimate of it; see `grasp_balance_harness`);
+`--carry-tolerance-m` (0.1): the LQR's position tolerance from the squeeze on.
 `--clearance-m`: where the balancing robot stands, its torso's front to the pedestal with the
 bucket where the goal says (default 0.07 m; the stand's geometry leaves 0.03 m), and it grasps
 from there; `--placement` makes it place itself first (`--target-ahead-m`: where the object's
@@ -71,13 +73,13 @@ def _extra_args(extra):
     parser = argparse.ArgumentParser(prog="scripts/experiment grasp", add_help=False)
     parser.add_argument("--balance", action="store_true")
     parser.add_argument("--load-model", choices=("payload", "given", "feedforward", "off"),
-                        default="payload",
+                        default="given",
                         help="balancing: the held load in the balance model: the springs' "
                              "payload estimate, the bucket's given mass, a lean feed-forward, "
                              "or none")
-    parser.add_argument("--carry-tolerance-m", type=float, default=None,
+    parser.add_argument("--carry-tolerance-m", type=float, default=0.1,
                         help="balancing: LQR position tolerance from the squeeze on [m] "
-                             "(default the driving tuning's 0.3)")
+                             "(the driving tuning's: 0.3)")
     parser.add_argument("--clearance-m", type=float, default=None,
                         help="balancing: torso front to pedestal [m] with the bucket where "
                              "the goal says (default grasp_balance_harness."
