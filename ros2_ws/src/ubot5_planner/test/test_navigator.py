@@ -234,6 +234,71 @@ def test_driving_held_where_no_end_effector_feels_it_is_a_bump():
     assert nav.state == "backing_up"  # and it backs off as after any bump
 
 
+class _StraightOn:
+    """A guide heading +x everywhere, keeping what is inserted."""
+
+    def __init__(self):
+        self.inserted = []
+
+    def heading(self, x_m, y_m):
+        return 0.0
+
+    def insert(self, contacts):
+        self.inserted.append(list(contacts))
+        return len(contacts)
+
+    def replan(self, now_s, pose):
+        return True
+
+    def at_goal(self, x_m, y_m):
+        return False
+
+
+@pytest.mark.parametrize("left_change_n", [0.0, 0.3, 1.1])
+def test_a_stall_goes_to_the_end_effector_whose_force_changed(left_change_n):
+    """Held by a wall at the left sphere that its joint friction carries: the left arm's
+    sensed force (resting at 1.85 N from its yield bias) changes by `left_change_n` along -y,
+    under the contact threshold. With stall_attribution_n 0.5 N a change of 1.1 N puts the
+    stall there, its normal along the change; smaller changes put it ahead of the centre."""
+    guide = _StraightOn()
+    nav = Navigator(guide, NavigatorConfig(**ONE_SPEED, drive_stall_s=1.5,
+                                           stall_attribution_n=0.5))
+    robot = Kinematic(0.0, 0.0, 0.0)
+    free_move = robot.move
+    centre = {"left": np.array([0.145, 0.187, 0.32]), "right": np.array([0.145, -0.187, 0.32])}
+
+    def held_at_wall(v, w, dt):
+        free_move(v, w, dt)
+        robot.pose[0] = min(robot.pose[0], 0.3)
+
+    def sense(t, robot, nav):
+        held = robot.pose[0] >= 0.3
+        nav.on_sensed_force("left", t, [-1.85, -0.2 - (left_change_n if held else 0.0), 0.0],
+                            centre["left"])
+        nav.on_sensed_force("right", t, [0.1, 0.05, 0.0], centre["right"])
+    robot.move = held_at_wall
+    nav.start(0.0, robot.pose)
+    _run(nav, robot, 20.0, on_step=sense, until=lambda: len(guide.inserted) == 1)
+    assert nav.stats.bumps == 1 and len(guide.inserted) == 1
+    (contact,) = guide.inserted[0]
+    assert contact is nav.stall_contact
+    if left_change_n >= 0.5:
+        assert contact.arm == "left"
+        np.testing.assert_allclose(contact.normal_base, [0.0, -1.0, 0.0], atol=1e-9)
+        np.testing.assert_allclose(contact.point_base_m, centre["left"] + [0.0, 0.04, 0.0])
+    else:
+        assert contact.arm == "body"
+        np.testing.assert_allclose(contact.point_base_m, [0.15, 0.0, 0.0])
+
+
+def test_sensed_force_must_be_finite_3_vectors():
+    nav = Navigator(_StraightOn(), NavigatorConfig(stall_attribution_n=0.5))
+    with pytest.raises(NavigatorError):
+        nav.on_sensed_force("left", 0.0, [np.nan, 0.0, 0.0], [0.1, 0.2, 0.3])
+    with pytest.raises(NavigatorError):
+        nav.on_sensed_force("left", 0.0, [1.0, 0.0], [0.1, 0.2, 0.3])
+
+
 def _rolling_back(robot, speed_m_s=0.02):
     """The body held by an obstacle ahead, its axle rolling backward at `speed_m_s` whatever
     is commanded (a balancing base pitching onto the obstacle)."""

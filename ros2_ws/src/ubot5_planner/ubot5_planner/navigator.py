@@ -99,6 +99,12 @@ class NavigatorConfig:
     max_backup_distance_m: float = 0.35
     backup_stall_s: float = 2.0  # reversing that gains < 1 cm in this long ends (blocked behind)
     drive_stall_s: float = 1.5  # driving that gains < 1 cm in this long is a bump (0: off)
+    # A drive stall goes to the end-effector whose horizontal sensed force (`on_sensed_force`)
+    # changed by at least this much over the stall's last drive_stall_s + 1 s, along that
+    # change (0: off; below the contact threshold: a sphere on a wall its joints' static
+    # friction carries, README issue 8); else ahead of the centre
+    stall_attribution_n: float = 0.0
+    end_effector_radius_m: float = 0.04
     wall_patch_half_length_m: float = 0.25  # a contact stands for this much wall each side
     approach_speed_m_s: float = 0.2  # = cruise: no slow-down
     approach_distance_m: float = 0.5
@@ -225,6 +231,8 @@ class Navigator:
         self._wall_tangents: list[tuple[float, float]] = []
         self._driven: list[tuple[float, float]] = []  # the path driven, every 5 cm [m]
         self.stall_contact: Contact | None = None  # the last stall bump (for the node to send)
+        # (stamp [s], horizontal sensed force (2,) [N], end-effector centre (3,) [m]) per arm
+        self._sensed: dict[str, list[tuple[float, np.ndarray, np.ndarray]]] = {}
         # x, y [m], since [s], _along_m then [m]
         self._drive_progress: tuple[float, float, float, float] | None = None
         self._retrace = 0  # reversing: index of the driven path's point the rear heads for
@@ -297,10 +305,7 @@ class Navigator:
             if self.guide.at_goal(x, y):
                 self._set("arrived", now_s, "at the goal")
             elif self._blocked_ahead(now_s, x, y):
-                self.on_contact([STALL_CONTACT_AHEAD_M, 0.0, 0.0], [-1.0, 0.0, 0.0], (x, y, yaw),
-                                "body")
-                self.stall_contact = self._contacts[-1]
-                self.message = "blocked ahead where no end-effector felt it"
+                self._stall_bump(now_s, (x, y, yaw))
             elif self.state == "turning" and self._turn_stalled(now_s, yaw):
                 self.stats.turn_stalls += 1
                 if self._turn_forced:
@@ -382,6 +387,49 @@ class Navigator:
         if c.approach_speed_m_s < speed and self.wall_clearance_m(x, y) < c.approach_distance_m:
             speed = c.approach_speed_m_s
         return speed, w
+
+    def on_sensed_force(self, arm: str, stamp_s: float, force_n, end_effector_centre_m) -> None:
+        """An end-effector's sensed force [N] (3,; the horizontal part is used) and its centre
+        [m] (3,), base frame, every control cycle: evidence for `stall_attribution_n`."""
+        c = self.config
+        if c.stall_attribution_n <= 0:
+            return
+        f = np.asarray(force_n, dtype=float)
+        centre = np.asarray(end_effector_centre_m, dtype=float)
+        if f.shape != (3,) or centre.shape != (3,) or not (
+                np.isfinite(f).all() and np.isfinite(centre).all() and math.isfinite(stamp_s)):
+            raise NavigatorError("sensed force: need a finite 3-vector force, centre and stamp")
+        window = self._sensed.setdefault(arm, [])
+        window.append((float(stamp_s), f[:2].copy(), centre.copy()))
+        while window[0][0] < stamp_s - c.drive_stall_s - 1.0:
+            window.pop(0)
+
+    def _stall_bump(self, now_s: float, pose) -> None:
+        """A drive stall as a bump: at the end-effector whose sensed force changed most over
+        the window (see `stall_attribution_n`), else a wall `STALL_CONTACT_AHEAD_M` ahead of
+        the centre."""
+        c = self.config
+        best = None  # (change magnitude [N], arm, change (2,) [N], centre (3,) [m])
+        for arm, window in self._sensed.items():
+            if not window or window[-1][0] < now_s - 1.0:
+                continue  # no recent samples
+            first = window[0][1]
+            for _, f, centre in window:
+                change = f - first
+                magnitude = float(np.hypot(*change))
+                if magnitude >= c.stall_attribution_n and (best is None or magnitude > best[0]):
+                    best = (magnitude, arm, change, centre)
+        if best is not None:
+            magnitude, arm, change, centre = best
+            normal = np.array([change[0], change[1], 0.0]) / magnitude
+            self.on_contact(centre - c.end_effector_radius_m * normal, normal, pose, arm)
+            self.message = (f"blocked ahead: put at the {arm} end-effector, whose force "
+                            f"changed {magnitude:.2f} N")
+        else:
+            self.on_contact([STALL_CONTACT_AHEAD_M, 0.0, 0.0], [-1.0, 0.0, 0.0], pose, "body")
+            self.message = "blocked ahead where no end-effector felt it"
+        self.stall_contact = self._contacts[-1]
+        self._sensed.clear()
 
     def _blocked_ahead(self, now_s: float, x: float, y: float) -> bool:
         """Driving forward (speed reference at least `stopped_speed_m_s`) that gains < 1 cm by

@@ -7,6 +7,9 @@ Topics (relative names):
        (only events whose `source` is in `contact_sources`, when that is not empty)
   in   planner/path       nav_msgs/Path: the streamline to follow
   in   planner/goals      geometry_msgs/PoseArray (transient local): arrival check
+  in   {left,right}_arm/compliance_state  ubot5_interfaces/ComplianceState (sensor QoS; only
+       with `stall_attribution_n` > 0): each compliant arm's sensed force, to put a stall at
+       the end-effector whose force changed
   out  cmd_vel            geometry_msgs/Twist (reliable): body twist, at `control_rate_hz`
   out  navigator/status   ubot5_interfaces/NavigatorStatus: on change and at 2 Hz
   out  joint_position_commands  sensor_msgs/JointState: the bumper posture on start
@@ -38,7 +41,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
-from ubot5_interfaces.msg import ContactEvent, NavigatorStatus
+from ubot5_interfaces.msg import ComplianceState, ContactEvent, NavigatorStatus
 from ubot5_interfaces.srv import SetControlMode
 from ubot5_node_support.log_throttle import KeyedThrottle
 from ubot5_node_support.node_main import run_node
@@ -101,6 +104,7 @@ class NavigatorNode(Node):
                 backup_speed_m_s=p["backup_speed_m_s"], turn_clearance_m=p["turn_clearance_m"],
                 max_backup_distance_m=p["max_backup_distance_m"],
                 backup_stall_s=p["backup_stall_s"], drive_stall_s=p["drive_stall_s"],
+                stall_attribution_n=p["stall_attribution_n"],
                 backup_turn_gain_per_s=p["backup_turn_gain_per_s"],
                 backup_max_turn_rate_rad_s=p["backup_max_turn_rate_rad_s"],
                 approach_speed_m_s=p["approach_speed_m_s"],
@@ -138,6 +142,10 @@ class NavigatorNode(Node):
         self.create_subscription(ContactEvent, "contact_events", self._on_contact, EVENT_QOS)
         self.create_subscription(Path, "planner/path", self._on_path, PATH_QOS)
         self.create_subscription(PoseArray, "planner/goals", self._on_goals, LATCHED_QOS)
+        if config.stall_attribution_n > 0:
+            for arm in ("left", "right"):
+                self.create_subscription(ComplianceState, f"{arm}_arm/compliance_state",
+                                         self._on_compliance_state, qos_profile_sensor_data)
         self.create_service(Trigger, "navigator/start", self._start, callback_group=group)
         self.create_service(Trigger, "navigator/stop", self._stop)
         self._mode_clients = {arm: self.create_client(SetControlMode,
@@ -230,6 +238,11 @@ class NavigatorNode(Node):
                                      "driving that gains < 1 cm in this long is a bump "
                                      "(blocked where no end-effector feels it; sent as a "
                                      "contact event of source 'stall'; 0: off) [s]", 0.0, 60.0),
+            "stall_attribution_n": declare(
+                "stall_attribution_n", d.stall_attribution_n,
+                "a stall goes to the end-effector whose sensed force (the compliance "
+                "controller's {arm}_arm/compliance_state) changed at least this much over the "
+                "stall, along the change; else ahead of the centre (0: off) [N]", 0.0, 50.0),
             "approach_speed_m_s": declare("approach_speed_m_s", d.approach_speed_m_s,
                                           "speed within approach_distance_m of a wall felt "
                                           "before (>= cruise: no slow-down) [m/s]", 0.01, 2.0),
@@ -293,6 +306,17 @@ class NavigatorNode(Node):
 
     def _on_goals(self, msg: PoseArray) -> None:
         self.guide.set_goals([(p.position.x, p.position.y) for p in msg.poses])
+
+    def _on_compliance_state(self, msg: ComplianceState) -> None:
+        """A compliant arm's sensed force (minus the spring force) for the stall attribution."""
+        if not self._running or msg.mode != "compliant" or msg.arm not in ("left", "right"):
+            return
+        f, c = msg.spring_force_n, msg.endpoint_position
+        try:
+            self.navigator.on_sensed_force(msg.arm, self._now(), [-f.x, -f.y, -f.z],
+                                           [c.x, c.y, c.z])
+        except NavigatorError as exc:
+            self._warn("sensed", f"compliance state ignored: {exc}")
 
     def _on_contact(self, msg: ContactEvent) -> None:
         if self._pose is None or not self._running:
