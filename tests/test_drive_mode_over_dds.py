@@ -30,12 +30,19 @@ def test_cmd_vel_drives_the_robot_and_odom_follows(drive_sim, probe):
                           QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
     command = Twist()
     command.linear.x = 0.3
-    sim_start = probe.wait_for("/odom")[-1].header.stamp.sec
     deadline = time.monotonic() + 30.0
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)  # commands sent before discovery matched the simulator are lost
+    assert pub.get_subscription_count() > 0, "the simulator never subscribed to /cmd_vel"
+
+    def sim_time_s():
+        stamp = probe.messages("/odom")[-1].header.stamp
+        return stamp.sec + stamp.nanosec * 1e-9
+    sim_start = sim_time_s()
     while time.monotonic() < deadline:  # 2.5 s of simulated time, whatever the pace
         pub.publish(command)
         time.sleep(0.05)
-        if probe.messages("/odom")[-1].header.stamp.sec >= sim_start + 3:
+        if sim_time_s() >= sim_start + 2.5:
             break
     truth = probe.messages("/sim/truth/base_pose")[-1]
     odom = probe.messages("/odom")[-1]
