@@ -40,9 +40,11 @@ contacts itself and publishes a new path, which `replan` waits for).
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from ubot5_force.contact_detector import END_EFFECTOR_RADIUS_M
 
 from ubot5_planner.bump_obstacles import BumpError, contact_in_grid_frame
 from ubot5_planner.planner import HarmonicPlanner
@@ -104,7 +106,7 @@ class NavigatorConfig:
     # change (0: off; below the contact threshold: a sphere on a wall its joints' static
     # friction carries, README issue 8); else ahead of the centre
     stall_attribution_n: float = 0.0
-    end_effector_radius_m: float = 0.04
+    end_effector_radius_m: float = END_EFFECTOR_RADIUS_M
     wall_patch_half_length_m: float = 0.25  # a contact stands for this much wall each side
     approach_speed_m_s: float = 0.2  # = cruise: no slow-down
     approach_distance_m: float = 0.5
@@ -232,7 +234,7 @@ class Navigator:
         self._driven: list[tuple[float, float]] = []  # the path driven, every 5 cm [m]
         self.stall_contact: Contact | None = None  # the last stall bump (for the node to send)
         # (stamp [s], horizontal sensed force (2,) [N], end-effector centre (3,) [m]) per arm
-        self._sensed: dict[str, list[tuple[float, np.ndarray, np.ndarray]]] = {}
+        self._sensed: dict[str, deque[tuple[float, np.ndarray, np.ndarray]]] = {}
         # x, y [m], since [s], _along_m then [m]
         self._drive_progress: tuple[float, float, float, float] | None = None
         self._retrace = 0  # reversing: index of the driven path's point the rear heads for
@@ -399,10 +401,10 @@ class Navigator:
         if f.shape != (3,) or centre.shape != (3,) or not (
                 np.isfinite(f).all() and np.isfinite(centre).all() and math.isfinite(stamp_s)):
             raise NavigatorError("sensed force: need a finite 3-vector force, centre and stamp")
-        window = self._sensed.setdefault(arm, [])
+        window = self._sensed.setdefault(arm, deque())
         window.append((float(stamp_s), f[:2].copy(), centre.copy()))
         while window[0][0] < stamp_s - c.drive_stall_s - 1.0:
-            window.pop(0)
+            window.popleft()
 
     def _stall_bump(self, now_s: float, pose) -> None:
         """A drive stall as a bump: at the end-effector whose sensed force changed most over
