@@ -20,8 +20,36 @@ def test_an_unknown_load_model_is_refused():
         run_balancing_trial(0, SPEC, load_model="guess")
 
 
+@pytest.mark.parametrize("stiffness", [-1.0, math.nan, math.inf])
+def test_a_negative_or_non_finite_null_space_hold_is_refused(stiffness):
+    with pytest.raises(ValueError, match="null-space hold"):
+        run_balancing_trial(0, SPEC, load_model="off", null_space_hold_nm_per_rad=stiffness)
+
+
 def test_the_goal_moves_out_with_the_clearance():
     near, far = goal_center_xy_m(SPEC, 0.07), goal_center_xy_m(SPEC, 0.10)
     assert far[0] - near[0] == pytest.approx(0.03) and far[1] == near[1]
     with pytest.raises(ValueError):
         goal_center_xy_m(SPEC, 0.0)
+
+
+def test_the_balancing_grasp_squeezes_within_37_deg_of_antipodal():
+    from ubot5_experiments.grasp_balance_harness import BALANCE_RESIDUAL_THRESHOLD, balance_settings
+    from ubot5_grasp.wrench_residual import epsilon
+
+    assert balance_settings().residual_threshold == BALANCE_RESIDUAL_THRESHOLD
+    assert balance_settings(residual_threshold=0.006).residual_threshold == 0.006
+    within = epsilon(math.radians(90.0), math.radians(270.0 - 36.0))
+    beyond = epsilon(math.radians(90.0), math.radians(270.0 - 38.0))
+    assert within < BALANCE_RESIDUAL_THRESHOLD < beyond
+
+
+def test_grasp_setting_overrides_keep_the_field_types_and_refuse_unknown_fields():
+    from ubot5_experiments.grasp import _grasp_overrides
+
+    out = _grasp_overrides(["squeeze_force_n=24", "max_probes=5"])
+    assert out == {"squeeze_force_n": 24.0, "max_probes": 5}
+    assert isinstance(out["max_probes"], int)
+    for bad in (["push_reversal=1"], ["squeeze_force_n=1,2"], ["no_such_field=1"], ["x"]):
+        with pytest.raises(ValueError):
+            _grasp_overrides(bad)

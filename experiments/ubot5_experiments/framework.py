@@ -67,6 +67,19 @@ class Progress:
         print(f"[{time.monotonic() - self._start:7.1f} s] {text}", file=self._stream, flush=True)
 
 
+def numeric_overrides(items) -> dict:
+    """FIELD=VALUE strings (an experiment's repeated override option) to a dict of numbers
+    (a VALUE of commas: a tuple)."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise ValueError(f"expected FIELD=VALUE, got {item!r}")
+        numbers = tuple(float(v) for v in value.split(","))
+        out[name.strip()] = numbers if len(numbers) > 1 else numbers[0]
+    return out
+
+
 def format_table(header, rows) -> str:
     """A markdown table with columns padded to width."""
     if not header:

@@ -28,15 +28,20 @@ results.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import multiprocessing
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ubot5_experiments.framework import ExperimentOptions, ExperimentResult, Progress
+from ubot5_experiments.framework import (
+    ExperimentOptions,
+    ExperimentResult,
+    Progress,
+    numeric_overrides,
+)
 
 NAME = "grasp"
 DESCRIPTION = "grasp by probing: free-standing buckets, success, probes, epsilon, displacement"
@@ -55,7 +60,7 @@ BALANCE_TARGETS = {"success_rate": 0.80}
 STANDARD_BUCKET = {"diameter_m": 0.2032, "mass_kg": 1.88, "friction": 0.8}
 
 
-@dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True)
 class _Task:
     seed: int
     index: int
@@ -67,9 +72,17 @@ class _Task:
     placement: bool = False
     target_ahead_m: float | None = None
     carry_tolerance_m: float | None = None
+    null_hold_nm_per_rad: float = 0.0
+    residual_threshold: float | None = None
+    grasp_settings: tuple = ()  # (field, value) pairs replacing balance_settings()'s
 
 
 def _extra_args(extra):
+    from ubot5_experiments.grasp_balance_harness import (
+        BALANCE_RESIDUAL_THRESHOLD,
+        NULL_SPACE_HOLD_NM_PER_RAD,
+    )
+
     parser = argparse.ArgumentParser(prog="scripts/experiment grasp", add_help=False)
     parser.add_argument("--balance", action="store_true")
     parser.add_argument("--load-model", choices=("payload", "given", "feedforward", "off"),
@@ -80,6 +93,17 @@ def _extra_args(extra):
     parser.add_argument("--carry-tolerance-m", type=float, default=0.1,
                         help="balancing: LQR position tolerance from the squeeze on [m] "
                              "(the driving tuning's: 0.3)")
+    parser.add_argument("--null-hold-nm-per-rad", type=float, default=NULL_SPACE_HOLD_NM_PER_RAD,
+                        help="balancing: from the squeeze on, each arm's null space (the "
+                             "elbow's swing) held by a joint spring of this stiffness toward "
+                             "the posture at the squeeze [N m/rad] (0: left to friction)")
+    parser.add_argument("--residual-threshold", type=float,
+                        default=BALANCE_RESIDUAL_THRESHOLD,
+                        help="balancing: squeeze when the probes' wrench residual epsilon "
+                             "falls below this (the stand's: 0.006)")
+    parser.add_argument("--grasp-setting", action="append", default=[], metavar="FIELD=VALUE",
+                        help="balancing: a numeric GraspSettings field to change (repeatable; "
+                             "for A/B runs, e.g. squeeze_force_n=24)")
     parser.add_argument("--clearance-m", type=float, default=None,
                         help="balancing: torso front to pedestal [m] with the bucket where "
                              "the goal says (default grasp_balance_harness."
@@ -94,7 +118,26 @@ def _extra_args(extra):
     args, unknown = parser.parse_known_args(list(extra))
     if unknown:
         raise SystemExit(f"grasp: unknown options {unknown}")
+    try:
+        args.grasp_setting = _grasp_overrides(args.grasp_setting)
+    except ValueError as exc:
+        raise SystemExit(f"grasp: {exc}") from exc
     return args
+
+
+def _grasp_overrides(items) -> dict:
+    """FIELD=VALUE strings for GraspSettings' numeric fields."""
+    from ubot5_grasp.grasp_settings import GraspSettings
+
+    kinds = {f.name: type(f.default) for f in dataclasses.fields(GraspSettings)
+             if type(f.default) in (int, float)}
+    out = {}
+    for name, value in numeric_overrides(items).items():
+        if name not in kinds or isinstance(value, tuple):
+            raise ValueError(f"--grasp-setting takes one of {sorted(kinds)} with one value, "
+                             f"got {name!r}")
+        out[name] = kinds[name](value)
+    return out
 
 
 def draw_buckets(seed: int, trials: int) -> list:
@@ -139,8 +182,6 @@ def compliance_config():
 
 def grasp_settings():
     """The grasp machine's settings as the `grasp` node runs them (its YAML file)."""
-    import dataclasses
-
     import yaml
     from ament_index_python.packages import get_package_share_directory
     from ubot5_grasp.grasp_settings import GraspSettings
@@ -171,6 +212,7 @@ def _run_task(task: _Task):
 
         from ubot5_experiments.grasp_balance_harness import (
             PEDESTAL_CLEARANCE_M,
+            balance_settings,
             run_balancing_trial,
         )
 
@@ -180,11 +222,16 @@ def _run_task(task: _Task):
         if task.placement:
             placement = (PlacementSettings() if task.target_ahead_m is None
                          else PlacementSettings(target_ahead_m=task.target_ahead_m))
-        return task.index, run_balancing_trial(task.seed, task.spec, None, compliance_config(),
+        settings = (balance_settings() if task.residual_threshold is None
+                    else balance_settings(residual_threshold=task.residual_threshold))
+        settings = dataclasses.replace(settings, **dict(task.grasp_settings))
+        return task.index, run_balancing_trial(task.seed, task.spec, settings,
+                                               compliance_config(),
                                                gains, estimator_gains,
                                                load_model=task.load_model,
                                                given_mass_kg=STANDARD_BUCKET["mass_kg"],
                                                carry_position_tolerance_m=task.carry_tolerance_m,
+                                               null_space_hold_nm_per_rad=task.null_hold_nm_per_rad,
                                                pedestal_clearance_m=clearance,
                                                placement=placement)
     log = run_trial(task.seed, task.spec, grasp_settings(), compliance_config(), gains,
@@ -234,7 +281,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     if extra.balance:
         return _run_balancing(options, progress, specs, gains_path, extra.load_model,
                               extra.clearance_m, extra.placement, extra.target_ahead_m,
-                              extra.carry_tolerance_m)
+                              extra.carry_tolerance_m, extra.null_hold_nm_per_rad,
+                              extra.residual_threshold, extra.grasp_setting)
     progress.log(f"{trials} trials on robot seed {options.seed}, {options.jobs} job(s); gains "
                  f"{gains_path or 'nominal'}")
     tasks = [_Task(options.seed, i, spec, gains_path) for i, spec in enumerate(specs)]
@@ -335,7 +383,8 @@ PLACEMENT_DRIVE_M = 0.005  # a self-placement that moved the robot more than thi
 
 
 def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m=None,
-                   placement=False, target_ahead_m=None, carry_tolerance_m=None):
+                   placement=False, target_ahead_m=None, carry_tolerance_m=None,
+                   null_hold_nm_per_rad=0.0, residual_threshold=None, grasp_overrides=None):
     """The standard bucket at the drawn offsets, grasped while balancing."""
     from ubot5_experiments.grasp_balance_harness import PEDESTAL_CLEARANCE_M
     from ubot5_experiments.grasp_harness import BucketSpec
@@ -349,7 +398,8 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
                  f"{load_model}, torso {100 * clearance_m:.1f} cm from the pedestal, "
                  f"{options.jobs} job(s)")
     tasks = [_Task(options.seed, i, spec, gains_path, True, load_model, clearance_m,
-                   placement, target_ahead_m, carry_tolerance_m)
+                   placement, target_ahead_m, carry_tolerance_m, null_hold_nm_per_rad,
+                   residual_threshold, tuple(sorted((grasp_overrides or {}).items())))
              for i, spec in enumerate(specs)]
     scores = [None] * trials
     context = multiprocessing.get_context("spawn")
@@ -413,6 +463,9 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
         "successes_ignoring_pedestal_contact": sum(s["held_ignoring_pedestal"] for s in scores),
         "load_model": load_model,
         "carry_position_tolerance_m": carry_tolerance_m,
+        "null_hold_nm_per_rad": null_hold_nm_per_rad,
+        "residual_threshold": residual_threshold,
+        "grasp_setting_overrides": grasp_overrides or {},
         "median_probing_drift_m": _median([s.get("probing_drift_m") for s in scores]),
         "max_probing_drift_m": max(s.get("probing_drift_m", 0.0) for s in scores),
         "median_max_drift_m": _median([s.get("max_drift_m") for s in scores]),

@@ -105,6 +105,21 @@ GIVEN_MASS_RAMP_S = 1.0
 BALANCE_TAKEUP_SPEED_M_S = 0.01  # until the bucket left the pedestal; the stand: 0.05 m/s
 BALANCE_LIFT_SPEED_M_S = 0.05  # then the stand's
 BALANCE_LIFT_TIMEOUT_S = 20.0
+# The probing ends (the squeeze begins) when epsilon falls below this: 0.1 is contacts
+# within 37 deg of antipodal (epsilon = sin^2(deviation / 2)), each squeeze force 18 deg off
+# its normal: 0.33 of the normal force tangential in the grasp plane, with the weight's
+# share (the standard bucket's 9.2 N a hand at the 24 N squeeze, 0.38) 0.51 of it in all,
+# inside a friction cone of 0.8 (and of 0.6). A first lateral probe of a bucket within 3 cm
+# of where the goal says meets it within 2 asin(0.03 / 0.10) = 34 deg of antipodal. The
+# stand's 0.006 (9 deg) costs a balancing robot more probes, and each one rocks and drifts
+# it (its normal estimates came out 7-40 deg off).
+BALANCE_RESIDUAL_THRESHOLD = 0.1
+# The squeeze [N] (the stand: 18 N): the base's rocking in the lift dips the normal force
+# (24 -> 12 N measured at 18 N); 24 N with the weight's share (9.2 N) is at the springs'
+# 25 N cap. And the lift [m] (the stand: 0.07 m): the bucket settles 1.2-2.6 cm in the hands
+# while the base leans back to take its weight, so the hands rise 9 cm for the bucket's 5.
+BALANCE_SQUEEZE_FORCE_N = 24.0
+BALANCE_LIFT_HEIGHT_M = 0.09
 PAYLOAD_TIME_CONSTANT_S = 0.3
 CARRY_PHASES = ("squeeze", "lift", "hold", "holding", "set_down")
 # As the lift begins the base backs off this far from the pedestal (a twist command): the
@@ -133,6 +148,12 @@ PEDESTAL_CLEARANCE_M = 0.07
 # (loop gain about 0.9 for the whole load, see the README).
 PROBE_FEEDFORWARD = 0.0
 PROBE_LOAD_TIME_CONSTANT_S = 0.3
+# From the squeeze on, each arm's null space (the 4-joint arm's elbow swing about the
+# shoulder-wrist line) is held by a joint spring toward the posture at the squeeze
+# (`ArmComplianceController.hold_null_posture`) [N m/rad]: left to friction (compensated at
+# 0.9 of it), the swing let the end-effector spheres roll up the bucket's sides under its
+# weight as the base leant back in the lift (3.8 cm on trial 0's left arm).
+NULL_SPACE_HOLD_NM_PER_RAD = 1.0
 # With `reach_limit` the machine's targets beyond an arm's reach are pulled this far inside
 # the controller's workspace shell (which already keeps its own margin) [m].
 REACH_MARGIN_M = 0.005
@@ -186,16 +207,20 @@ class BalanceTrialLog(TrialLog):
     placement: dict = field(default_factory=dict)  # `grasp_placement.Placement.summary()`
 
 
-def balance_settings(settings=None):
-    """The grasp machine's settings for the balancing robot: the stand's, taking the weight
-    up slower."""
+def balance_settings(settings=None, residual_threshold: float = BALANCE_RESIDUAL_THRESHOLD):
+    """The grasp machine's settings for the balancing robot: the stand's, squeezing at a
+    larger wrench residual (`BALANCE_RESIDUAL_THRESHOLD`) and harder, taking the weight up
+    slower and lifting higher (see the constants)."""
     import dataclasses
 
     from ubot5_grasp.grasp_settings import GraspSettings
 
     return dataclasses.replace(settings or GraspSettings(), lift_speed_m_s=BALANCE_LIFT_SPEED_M_S,
                                lift_takeup_speed_m_s=BALANCE_TAKEUP_SPEED_M_S,
-                               lift_timeout_s=BALANCE_LIFT_TIMEOUT_S)
+                               lift_timeout_s=BALANCE_LIFT_TIMEOUT_S,
+                               residual_threshold=residual_threshold,
+                               squeeze_force_n=BALANCE_SQUEEZE_FORCE_N,
+                               lift_height_m=BALANCE_LIFT_HEIGHT_M)
 
 
 def _rotation_z(yaw: float) -> np.ndarray:
@@ -449,6 +474,7 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                         placement="default", world_frame: bool = False,
                         reach_limit: bool = True, station_keeping: bool = False,
                         given_mass_kg: float | None = None,
+                        null_space_hold_nm_per_rad: float = NULL_SPACE_HOLD_NM_PER_RAD,
                         progress=None) -> BalanceTrialLog:
     """One grasp of one bucket by the balancing robot `seed`; the log keeps truth apart.
     `settings`: the grasp machine's (default `balance_settings()`); `pedestal_clearance_m`:
@@ -474,6 +500,9 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                                       and given_mass_kg > 0.0):
         raise ValueError(f'load_model "given" needs the object\'s mass > 0 kg, got '
                          f"{given_mass_kg!r}")
+    if not (np.isfinite(null_space_hold_nm_per_rad) and null_space_hold_nm_per_rad >= 0.0):
+        raise ValueError(f"null-space hold stiffness must be >= 0 N m/rad, got "
+                         f"{null_space_hold_nm_per_rad!r}")
     settings = settings or balance_settings()
     wall0 = time.monotonic()
     ready = load_ready_posture()
@@ -640,6 +669,11 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                     if phase in ("release", "done"):
                         station[0] = None
                     controller.freeze_integral(phase in TETHERED_PHASES)
+                    if null_space_hold_nm_per_rad > 0.0:
+                        for arm_controller in software.controllers.values():
+                            arm_controller.hold_null_posture(
+                                null_space_hold_nm_per_rad if phase in CARRY_PHASES
+                                else None)
                     if carry_tuning and phase in CARRY_PHASES:
                         controller.retune(carry_config(carry_position_tolerance_m))
                     elif position_hold and phase not in CARRY_PHASES:

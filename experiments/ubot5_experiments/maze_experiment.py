@@ -35,7 +35,12 @@ import statistics
 
 import numpy as np
 
-from ubot5_experiments.framework import ExperimentOptions, ExperimentResult, Progress
+from ubot5_experiments.framework import (
+    ExperimentOptions,
+    ExperimentResult,
+    Progress,
+    numeric_overrides,
+)
 
 NAME = "maze"
 DESCRIPTION = "cross random unknown 5 m mazes by touch: success, path ratio, contacts (ch. 5)"
@@ -113,8 +118,8 @@ def _extra_args(extra):
         raise SystemExit(f"maze: unknown options {unknown}")
     try:
         args.mazes = [int(k) for k in args.mazes.split(",") if k.strip()]
-        args.navigator = _overrides(args.navigator)
-        args.compliance = _overrides(args.compliance)
+        args.navigator = numeric_overrides(args.navigator)
+        args.compliance = numeric_overrides(args.compliance)
         args.trial_setting = _trial_overrides(args.trial_setting)
     except ValueError as exc:
         raise SystemExit(f"maze: {exc}") from exc
@@ -132,23 +137,11 @@ def _trial_overrides(items) -> dict:
     kinds = {f.name: f.type for f in fields(TrialSettings)
              if f.type in ("bool", "int", "float")}
     out = {}
-    for name, value in _overrides(items).items():
+    for name, value in numeric_overrides(items).items():
         if name not in kinds or isinstance(value, tuple):
             raise ValueError(f"--trial-setting takes one of {sorted(kinds)} with one value, "
                              f"got {name!r}")
         out[name] = {"bool": bool, "int": int, "float": float}[kinds[name]](value)
-    return out
-
-
-def _overrides(items) -> dict:
-    """FIELD=VALUE strings to a dict of numbers (a VALUE of commas: a tuple)."""
-    out = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        if not sep or not name.strip():
-            raise ValueError(f"expected FIELD=VALUE, got {item!r}")
-        numbers = tuple(float(v) for v in value.split(","))
-        out[name.strip()] = numbers if len(numbers) > 1 else numbers[0]
     return out
 
 

@@ -156,12 +156,18 @@ def _pinocchio_gravity_nm(joint_names, q, gravity_m_s2=None):
     return pin.computeGeneralizedGravity(model, data, qp)[v_idx]
 
 
-def test_spring_torques_are_jacobian_transpose_of_the_spring_force(table):
+def _frictionless_compliant(table):
+    """A controller without friction compensation, compliant in the bumper posture."""
     ctl = _controller(table, friction_compensation_fraction=0.0,
                       coulomb_compensation_fraction=0.0)
     ctl.update(0.0, BUMPER, np.zeros(4))
     ctl.set_mode("compliant")
     ctl.update(DT, BUMPER, np.zeros(4))
+    return ctl
+
+
+def test_spring_torques_are_jacobian_transpose_of_the_spring_force(table):
+    ctl = _frictionless_compliant(table)
     gravity = ctl.model.gravity_torques_nm("right")
     x0 = ctl.model.end_effector_position_base("right")
     ctl.set_equilibrium_target(x0 + [0.0, 0.02, -0.01], speed_m_s=100.0)
@@ -376,3 +382,55 @@ def test_null_space_spring_pulls_the_posture_back_without_an_end_effector_force(
     np.testing.assert_allclose(np.linalg.pinv(jac).T @ extra, 0.0, atol=1e-9)  # ... no force
     with pytest.raises(ComplianceError):
         ComplianceConfig(null_space_stiffness_nm_per_rad=-1.0)
+
+
+def _null_space_extra_nm(ctl, q, dt_s):
+    cmd = ctl.update(dt_s, q, np.zeros(4))
+    jac = ctl.model.jacobian_base("right")
+    return jac, cmd.torques_nm - ctl.model.gravity_torques_nm("right") - jac.T @ cmd.spring_force_n
+
+
+def test_hold_null_posture_holds_the_posture_it_has_now_until_released(table):
+    ctl = _controller(table, friction_compensation_fraction=0.0,
+                      coulomb_compensation_fraction=0.0)  # no null-space spring configured
+    ctl.update(0.0, BUMPER, np.zeros(4))
+    ctl.set_mode("compliant")
+    jac = ctl.model.jacobian_base("right")
+    swing = (np.eye(4) - np.linalg.pinv(jac) @ jac) @ np.array([0.0, 0.0, 0.3, 0.0])
+    held = np.asarray(BUMPER) + swing  # the posture when the hold starts (e.g. the squeeze)
+    ctl.update(DT, held, np.zeros(4))
+    ctl.set_equilibrium_target(ctl.model.end_effector_position_base("right"), speed_m_s=100.0)
+    _, free = _null_space_extra_nm(ctl, BUMPER, 2 * DT)
+    np.testing.assert_allclose(free, 0.0, atol=1e-9)  # left to friction: no torque
+    ctl.update(3 * DT, held, np.zeros(4))
+    ctl.hold_null_posture(1.0)
+    jac, extra = _null_space_extra_nm(ctl, BUMPER, 4 * DT)  # swung back toward the bumper
+    assert float(extra @ swing) > 0.01  # pulled toward the held posture, not the bumper's
+    np.testing.assert_allclose(np.linalg.pinv(jac).T @ extra, 0.0, atol=1e-9)  # no force
+    ctl.hold_null_posture(None)
+    _, released = _null_space_extra_nm(ctl, BUMPER, 5 * DT)
+    np.testing.assert_allclose(released, 0.0, atol=1e-9)
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ComplianceError, match="null-space stiffness"):
+            ctl.hold_null_posture(bad)
+
+
+def test_hold_null_posture_needs_joint_positions(table):
+    ctl = _controller(table)
+    with pytest.raises(ComplianceError, match="no joint positions"):
+        ctl.hold_null_posture(1.0)
+
+
+def test_a_new_compliant_entry_ends_the_null_posture_hold(table):
+    ctl = _frictionless_compliant(table)
+    ctl.hold_null_posture(1.0)
+    ctl.set_mode("hold")
+    ctl.update(2 * DT, BUMPER, np.zeros(4))
+    ctl.set_mode("compliant")
+    ctl.update(3 * DT, BUMPER, np.zeros(4))
+    jac = ctl.model.jacobian_base("right")
+    swung = np.asarray(BUMPER) + (np.eye(4) - np.linalg.pinv(jac) @ jac) @ np.array(
+        [0.0, 0.0, 0.3, 0.0])
+    ctl.set_equilibrium_target(ctl.model.end_effector_position_base("right"), speed_m_s=100.0)
+    _, extra = _null_space_extra_nm(ctl, swung, 4 * DT)
+    np.testing.assert_allclose(extra, 0.0, atol=1e-9)

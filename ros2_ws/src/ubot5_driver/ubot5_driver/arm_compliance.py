@@ -231,6 +231,7 @@ class ArmComplianceController:
         self._q_reference = None
         self._posture = None
         self._null_posture = None  # compliant mode's null-space posture [rad]
+        self._null_stiffness_nm_per_rad: float | None = None  # `hold_null_posture`'s
         self._sensed_gravity_nm = None
         self._sensed_torque_nm = None
         self._equilibrium: MovingPoint | None = None
@@ -324,6 +325,25 @@ class ArmComplianceController:
         _finite_positive(speed, "endpoint speed [m/s]")
         self._endpoint_target = target
         self._endpoint_speed = float(speed)
+
+    def hold_null_posture(self, stiffness_nm_per_rad: float | None) -> None:
+        """Compliant mode: a joint spring of `stiffness_nm_per_rad` [N m/rad] toward the
+        posture the arm has now, in the Jacobian's null space (no end-effector force), until
+        the next compliant mode entry or a call with None (back to the configuration's
+        `null_space_stiffness_nm_per_rad` and posture). For an arm that holds an object:
+        left to friction, the elbow's swing about the shoulder-wrist line rotates the
+        end-effector sphere, which rolls along the object under its weight."""
+        if stiffness_nm_per_rad is None:
+            self._null_stiffness_nm_per_rad = None
+            return
+        k = float(stiffness_nm_per_rad)
+        if not (math.isfinite(k) and k >= 0.0):
+            raise ComplianceError(f"null-space stiffness must be finite and >= 0 N m/rad, "
+                                  f"got {stiffness_nm_per_rad!r}")
+        if self._q is None:
+            raise ComplianceError("no joint positions yet: cannot hold the null-space posture")
+        self._null_stiffness_nm_per_rad = k
+        self._null_posture = self._q.copy()
 
     def start_force_profile(self, direction, magnitude_n: float, ramp_s: float,
                             hold_s: float, now_s: float) -> ForceProfile:
@@ -448,6 +468,7 @@ class ArmComplianceController:
                                            else self._sensed_torque_nm.copy())
                 self._null_posture = (np.asarray(self.config.posture_rad, float)
                                       if self.config.posture_rad is not None else q.copy())
+                self._null_stiffness_nm_per_rad = None
         elif mode == "endpoint":
             self._q_reference = np.clip(q, self.lower_limits_rad, self.upper_limits_rad)
             self._posture = (np.asarray(self.config.posture_rad, float)
@@ -520,10 +541,12 @@ class ArmComplianceController:
             if profile.done(now_s):
                 self._profile = None
         tau_drive = jac.T @ (f_spring + f_profile)
-        if c.null_space_stiffness_nm_per_rad > 0 and self._null_posture is not None:
+        null_stiffness = (c.null_space_stiffness_nm_per_rad
+                          if self._null_stiffness_nm_per_rad is None
+                          else self._null_stiffness_nm_per_rad)
+        if null_stiffness > 0 and self._null_posture is not None:
             null = np.eye(4) - np.linalg.pinv(jac) @ jac
-            tau_drive = tau_drive + null.T @ (c.null_space_stiffness_nm_per_rad
-                                              * (self._null_posture - q))
+            tau_drive = tau_drive + null.T @ (null_stiffness * (self._null_posture - q))
         tau_lean = tau_drive
         if c.yield_bias_n > 0:
             tau_lean = tau_drive + jac.T @ (c.yield_bias_n * np.asarray(c.yield_direction_base))
