@@ -7,17 +7,20 @@ from ubot5_experiments.maze_experiment import _trial_overrides
 
 def test_balancing_defaults_fill_only_what_is_not_set():
     filled = balancing_defaults(TrialSettings(balance=True))
-    assert filled.navigator == {"progress_along_heading": True, "stall_attribution_n": 0.5}
+    assert filled.navigator == {"progress_along_heading": True}
     assert filled.rearm_detector is True
     explicit = balancing_defaults(TrialSettings(
         balance=True, rearm_detector=False, compliance={"yield_bias_n": 0.0},
         navigator={"progress_along_heading": False, "explore_speed_m_s": 0.03}))
     assert explicit.rearm_detector is False
     assert explicit.compliance == {"yield_bias_n": 0.0}
-    assert explicit.navigator == {"progress_along_heading": False, "explore_speed_m_s": 0.03,
-                                  "stall_attribution_n": 0.5}
-    off = balancing_defaults(TrialSettings(balance=True, navigator={"stall_attribution_n": 0}))
-    assert off.navigator["stall_attribution_n"] == 0
+    assert explicit.navigator == {"progress_along_heading": False, "explore_speed_m_s": 0.03}
+
+
+def test_drive_stalls_are_attributed_to_an_end_effector_by_default():
+    from ubot5_planner.navigator import NavigatorConfig
+
+    assert NavigatorConfig().stall_attribution_n == 0.5
 
 
 def test_the_maze_runs_the_yield_bias_and_the_re_arm_unless_told_otherwise():

@@ -48,10 +48,8 @@ EPISODE_LOG_MIN_N = 3.0
 # a wall pitches onto it while the axle rolls back: only motion along the heading is progress
 # for the navigator's stall rules and back-up distance. (The balancing base pushes a wall
 # softly, which an arm held by joint static friction carries unsensed: MAZE_COMPLIANCE's
-# yield bias and the re-arm matter there too.) The same friction hides a sphere pressed on
-# a wall: a stall goes to the sphere whose sensed force changed (balancing maze 19 met one
-# wall 14 times with each stall put ahead of the centre, README).
-BALANCE_NAVIGATOR = {"progress_along_heading": True, "stall_attribution_n": 0.5}
+# yield bias and the re-arm matter there too.)
+BALANCE_NAVIGATOR = {"progress_along_heading": True}
 
 
 @dataclass

@@ -23,8 +23,8 @@ navigator_node:
     turn_clearance_m: 0.34        # ... and on until walls felt are this far (turn sweep) [m]
     max_backup_distance_m: 0.35   # ... but never further [m]
     drive_stall_s: 1.5            # driving that gains < 1 cm in this long is a bump (stall) [s]
-    stall_attribution_n: 0.0      # ... put at the end-effector whose sensed force changed this
-                                  # much over it (compliance_state; 0: off; 0.5 balancing) [N]
+    stall_attribution_n: 0.5      # ... put at the end-effector whose sensed force changed this
+                                  # much over it (compliance_state; 0: off) [N]
     base_frame_id: base_link      # frame of the stall contact events it sends
     backup_stall_s: 2.0           # ... and stop when blocked behind (< 1 cm in this long) [s]
     approach_speed_m_s: 0.2       # speed near walls felt before (= cruise: no slow-down) [m/s]

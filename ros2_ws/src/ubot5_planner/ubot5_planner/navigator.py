@@ -105,7 +105,7 @@ class NavigatorConfig:
     # changed by at least this much over the stall's last drive_stall_s + 1 s, along that
     # change (0: off; below the contact threshold: a sphere on a wall its joints' static
     # friction carries, README issue 8); else ahead of the centre
-    stall_attribution_n: float = 0.0
+    stall_attribution_n: float = 0.5
     end_effector_radius_m: float = END_EFFECTOR_RADIUS_M
     wall_patch_half_length_m: float = 0.25  # a contact stands for this much wall each side
     approach_speed_m_s: float = 0.2  # = cruise: no slow-down
