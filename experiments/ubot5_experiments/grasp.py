@@ -73,7 +73,6 @@ class _Task:
     target_ahead_m: float | None = None
     carry_tolerance_m: float | None = None
     null_hold_nm_per_rad: float = 0.0
-    residual_threshold: float | None = None
     grasp_settings: tuple = ()  # (field, value) pairs replacing balance_settings()'s
 
 
@@ -96,7 +95,8 @@ def _extra_args(extra):
     parser.add_argument("--null-hold-nm-per-rad", type=float, default=NULL_SPACE_HOLD_NM_PER_RAD,
                         help="balancing: from the squeeze on, each arm's null space (the "
                              "elbow's swing) held by a joint spring of this stiffness toward "
-                             "the posture at the squeeze [N m/rad] (0: left to friction)")
+                             "the posture at the last phase change [N m/rad] (0: left to "
+                             "friction)")
     parser.add_argument("--residual-threshold", type=float,
                         default=BALANCE_RESIDUAL_THRESHOLD,
                         help="balancing: squeeze when the probes' wrench residual epsilon "
@@ -119,7 +119,8 @@ def _extra_args(extra):
     if unknown:
         raise SystemExit(f"grasp: unknown options {unknown}")
     try:
-        args.grasp_setting = _grasp_overrides(args.grasp_setting)
+        args.grasp_setting = {"residual_threshold": args.residual_threshold,
+                              **_grasp_overrides(args.grasp_setting)}
     except ValueError as exc:
         raise SystemExit(f"grasp: {exc}") from exc
     return args
@@ -222,9 +223,7 @@ def _run_task(task: _Task):
         if task.placement:
             placement = (PlacementSettings() if task.target_ahead_m is None
                          else PlacementSettings(target_ahead_m=task.target_ahead_m))
-        settings = (balance_settings() if task.residual_threshold is None
-                    else balance_settings(residual_threshold=task.residual_threshold))
-        settings = dataclasses.replace(settings, **dict(task.grasp_settings))
+        settings = dataclasses.replace(balance_settings(), **dict(task.grasp_settings))
         return task.index, run_balancing_trial(task.seed, task.spec, settings,
                                                compliance_config(),
                                                gains, estimator_gains,
@@ -282,7 +281,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         return _run_balancing(options, progress, specs, gains_path, extra.load_model,
                               extra.clearance_m, extra.placement, extra.target_ahead_m,
                               extra.carry_tolerance_m, extra.null_hold_nm_per_rad,
-                              extra.residual_threshold, extra.grasp_setting)
+                              extra.grasp_setting)
     progress.log(f"{trials} trials on robot seed {options.seed}, {options.jobs} job(s); gains "
                  f"{gains_path or 'nominal'}")
     tasks = [_Task(options.seed, i, spec, gains_path) for i, spec in enumerate(specs)]
@@ -384,7 +383,7 @@ PLACEMENT_DRIVE_M = 0.005  # a self-placement that moved the robot more than thi
 
 def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m=None,
                    placement=False, target_ahead_m=None, carry_tolerance_m=None,
-                   null_hold_nm_per_rad=0.0, residual_threshold=None, grasp_overrides=None):
+                   null_hold_nm_per_rad=0.0, grasp_overrides=None):
     """The standard bucket at the drawn offsets, grasped while balancing."""
     from ubot5_experiments.grasp_balance_harness import PEDESTAL_CLEARANCE_M
     from ubot5_experiments.grasp_harness import BucketSpec
@@ -399,7 +398,7 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
                  f"{options.jobs} job(s)")
     tasks = [_Task(options.seed, i, spec, gains_path, True, load_model, clearance_m,
                    placement, target_ahead_m, carry_tolerance_m, null_hold_nm_per_rad,
-                   residual_threshold, tuple(sorted((grasp_overrides or {}).items())))
+                   tuple(sorted((grasp_overrides or {}).items())))
              for i, spec in enumerate(specs)]
     scores = [None] * trials
     context = multiprocessing.get_context("spawn")
@@ -464,7 +463,7 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
         "load_model": load_model,
         "carry_position_tolerance_m": carry_tolerance_m,
         "null_hold_nm_per_rad": null_hold_nm_per_rad,
-        "residual_threshold": residual_threshold,
+        "residual_threshold": (grasp_overrides or {}).get("residual_threshold"),
         "grasp_setting_overrides": grasp_overrides or {},
         "median_probing_drift_m": _median([s.get("probing_drift_m") for s in scores]),
         "max_probing_drift_m": max(s.get("probing_drift_m", 0.0) for s in scores),

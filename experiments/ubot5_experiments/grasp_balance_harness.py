@@ -149,8 +149,9 @@ PEDESTAL_CLEARANCE_M = 0.07
 PROBE_FEEDFORWARD = 0.0
 PROBE_LOAD_TIME_CONSTANT_S = 0.3
 # From the squeeze on, each arm's null space (the 4-joint arm's elbow swing about the
-# shoulder-wrist line) is held by a joint spring toward the posture at the squeeze
-# (`ArmComplianceController.hold_null_posture`) [N m/rad]: left to friction (compensated at
+# shoulder-wrist line) is held by a joint spring toward the posture at the last phase change
+# (squeeze, lift, hold, ...: `ArmComplianceController.hold_null_posture`, re-taken at each)
+# [N m/rad]: left to friction (compensated at
 # 0.9 of it), the swing let the end-effector spheres roll up the bucket's sides under its
 # weight as the base leant back in the lift (3.8 cm on trial 0's left arm).
 NULL_SPACE_HOLD_NM_PER_RAD = 1.0
