@@ -117,3 +117,9 @@ def test_balances_30_s_while_driving_and_moving_an_arm(balancing, probe):
     assert tilt_max > 1.0  # the arm really swung
     speeds = [s.speed_m_s for s in states]
     assert max(speeds) == pytest.approx(0.35, abs=0.15)
+    # Nothing pushes the robot: the observed external load is the model's error only
+    # (in-process, driving: |force| < 5 N, |moment| < 1 N m).
+    loads = np.array([[s.load_force_n, s.load_moment_nm] for s in states])
+    assert np.all(np.isfinite(loads)) and np.any(loads != 0.0)
+    assert np.percentile(np.abs(loads[:, 0]), 95) < 8.0, "observed force"
+    assert np.percentile(np.abs(loads[:, 1]), 95) < 2.0, "observed moment"

@@ -53,3 +53,20 @@ def test_grasp_setting_overrides_keep_the_field_types_and_refuse_unknown_fields(
     for bad in (["push_reversal=1"], ["squeeze_force_n=1,2"], ["no_such_field=1"], ["x"]):
         with pytest.raises(ValueError):
             _grasp_overrides(bad)
+
+
+@pytest.mark.parametrize("cap", [0.0, -1.0, math.nan])
+def test_the_observed_load_model_refuses_a_bad_cap(cap):
+    with pytest.raises(ValueError, match="cap"):
+        run_balancing_trial(0, SPEC, load_model="observed", given_mass_kg=cap)
+
+
+def test_the_observed_moment_becomes_a_mass_at_the_hands():
+    from ubot5_experiments.grasp_balance_harness import _observed_mass_kg
+
+    # The standard bucket's weight 0.27 m ahead of the axle.
+    moment = 1.88 * 9.81 * 0.27
+    assert _observed_mass_kg(moment, (0.27, 0.0, 0.5), 5.0) == pytest.approx(1.88)
+    assert _observed_mass_kg(moment, (0.27, 0.0, 0.5), 1.0) == 1.0  # capped
+    assert _observed_mass_kg(-moment, (0.27, 0.0, 0.5), 5.0) == 0.0  # lifts nothing
+    assert _observed_mass_kg(moment, (0.02, 0.0, 0.5), 5.0) == 0.0  # no lever to tell by

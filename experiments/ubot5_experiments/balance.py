@@ -11,7 +11,8 @@ mode, in process (`balance_harness`: simulator core at 2 kHz, controller core at
   arm motion  the arms swept through reaching, overhead, sideways and trunk-turned postures
               (1 rad/s ramps) standing, then again while driving at 0.3 m/s, then holding a
               1.88 kg load (9.2 N down at each hand, taken up over 1.5 s) for 5 s with both
-              arms reaching forward.
+              arms reaching forward; the balance controller's observed load moment (its
+              change from before the load, the last 3 s of the hold) against the true one.
   wall push   arms reaching forward, drive into a wall at 0.2 m/s, keep pushing, back off.
 Metrics: falls (course), pitch_rms_deg (mean over trials; _max the worst), max_push_n (the
 smallest over trials and directions), arm_motion_falls, push_falls_at_or_below_20_n, and
@@ -133,6 +134,39 @@ def _ramp_arms(robot, targets: dict[str, float], hold_s: float, twist) -> bool:
     return robot.run(hold_s, twist=twist)
 
 
+def _load_moment_truth_nm(robot, force_down_n: float) -> float:
+    """Moment about the axle [N m] (positive pitching forward) of `force_down_n` [N] hung at
+    each end-effector centre (truth, for scoring the controller's load observer)."""
+    base = robot.base_position_m()
+    yaw = robot.base_yaw_rad()
+    heading = np.array([math.cos(yaw), math.sin(yaw)])
+    return sum(force_down_n * float(heading @ (robot.sim.world.link_pose(
+        f"{arm}_end_effector")[0][:2] - base[:2])) for arm in ("left", "right"))
+
+
+def _hold_load(robot) -> tuple[bool, tuple[float, float] | None]:
+    """The 1.88 kg load taken up over LOAD_RAMP_S (as a grasp would lift it) and held 5 s;
+    (up, (observed, true) moment of it about the axle [N m]): the controller's load observer
+    over the last 3 s, its change from the 0.5 s before the load, and the truth."""
+    before, held = [], []
+    if not robot.run(0.5, each=lambda r: before.append(r.last.load_moment_nm)):
+        return False, None
+    steps = round(LOAD_RAMP_S / 0.02)
+    up = True
+    for k in range(1, steps + 1):
+        for arm in ("left", "right"):
+            robot.sim.apply_endpoint_force(arm, [0.0, 0.0, -LOAD_N * k / steps], frame="world")
+        up = up and robot.run(0.02)
+    up = up and robot.run(2.0) and robot.run(3.0, each=lambda r: held.append(
+        (r.last.load_moment_nm, _load_moment_truth_nm(r, LOAD_N))))
+    for arm in ("left", "right"):
+        robot.sim.clear_endpoint_force(arm)
+    if not up:
+        return False, None
+    observed, true = np.array(held).T
+    return True, (float(np.mean(observed) - np.mean(before)), float(np.mean(true)))
+
+
 def run_arm_motion(seed: int, quick: bool) -> dict:
     outcome = {}
     for case, twist, load in (("standing", None, False), ("driving", (0.3, 0.0), False),
@@ -144,15 +178,9 @@ def run_arm_motion(seed: int, quick: bool) -> dict:
             up = robot.run(2.0)
             if load:  # reach forward, take the load, hold it 5 s, let go, arms back
                 up = up and _ramp_arms(robot, ARM_SEQUENCE[0][0], 1.0, None)
-                steps = round(LOAD_RAMP_S / 0.02)
-                for k in range(1, steps + 1):  # lifted over LOAD_RAMP_S, as a grasp would
-                    for arm in ("left", "right"):
-                        robot.sim.apply_endpoint_force(arm, [0.0, 0.0, -LOAD_N * k / steps],
-                                                       frame="world")
-                    up = up and robot.run(0.02)
-                up = up and robot.run(5.0)
-                for arm in ("left", "right"):
-                    robot.sim.clear_endpoint_force(arm)
+                moments = None
+                if up:
+                    up, moments = _hold_load(robot)
                 up = up and _ramp_arms(robot, ARM_SEQUENCE[-1][0], 2.0, None)
             for targets, hold in ([] if load else ARM_SEQUENCE):
                 if not up:
@@ -160,6 +188,8 @@ def run_arm_motion(seed: int, quick: bool) -> dict:
                 up = _ramp_arms(robot, targets, hold, twist)
             outcome[case] = {"fell": not up, "max_lean_deg": abs(_lean_deg(robot)),
                              "sim_time_s": robot.time_s}
+            if moments is not None:
+                outcome[case]["observed_moment_nm"], outcome[case]["true_moment_nm"] = moments
         finally:
             robot.close()
     return outcome
@@ -239,6 +269,14 @@ def _plot(trials: list[dict], plots: Path) -> list[Path]:
     return out
 
 
+def _load_observer_errors(trials: list[dict]) -> list[float]:
+    """Per trial that held the load: the balance controller's observed moment of it (its
+    change from before the load) minus the true one [N m]."""
+    cases = [t["arm_motion"].get("load", {}) for t in trials]
+    return [c["observed_moment_nm"] - c["true_moment_nm"] for c in cases
+            if "observed_moment_nm" in c]
+
+
 def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     plots = Path(options.plots_dir or Path("results") / NAME)
     plots.mkdir(parents=True, exist_ok=True)
@@ -278,6 +316,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "push_falls_at_or_below_20_n": small_push_falls,
         "arm_motion_falls": sum(c["fell"] for c in arm_cases),
         "arm_motion_runs": len(arm_cases),
+        "load_observer_moment_error_nm": _load_observer_errors(trials),
         "wall_push_falls": sum(t["wall_push"]["fell"] for t in trials),
         "wall_push_peak_contact_force_n": max(t["wall_push"]["peak_contact_force_n"]
                                               for t in trials),
@@ -292,6 +331,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
              ">= 20"),
             ("falls from pushes <= 20 N", small_push_falls, "0"),
             ("arm_motion_falls", f"{metrics['arm_motion_falls']} of {len(arm_cases)}", "0"),
+            ("load observer: moment of the 1.88 kg load, observed - true [N m] per trial",
+             ", ".join(f"{e:+.2f}" for e in metrics["load_observer_moment_error_nm"]), "-"),
             ("falls pushing a wall (arms forward, 0.2 m/s, 7 s)",
              f"{metrics['wall_push_falls']} of {trials_n}", "0")]
     for t in trials:

@@ -79,16 +79,18 @@ class _Task:
 def _extra_args(extra):
     from ubot5_experiments.grasp_balance_harness import (
         BALANCE_RESIDUAL_THRESHOLD,
+        LOAD_MODELS,
         NULL_SPACE_HOLD_NM_PER_RAD,
     )
 
     parser = argparse.ArgumentParser(prog="scripts/experiment grasp", add_help=False)
     parser.add_argument("--balance", action="store_true")
-    parser.add_argument("--load-model", choices=("payload", "given", "feedforward", "off"),
+    parser.add_argument("--load-model", choices=LOAD_MODELS,
                         default="given",
                         help="balancing: the held load in the balance model: the springs' "
-                             "payload estimate, the bucket's given mass, a lean feed-forward, "
-                             "or none")
+                             "payload estimate, the bucket's given mass, the balance "
+                             "controller's observed moment (capped at the given mass), a lean "
+                             "feed-forward, or none")
     parser.add_argument("--carry-tolerance-m", type=float, default=0.1,
                         help="balancing: LQR position tolerance from the squeeze on [m] "
                              "(the driving tuning's: 0.3)")

@@ -43,6 +43,11 @@ What the robot's software does in addition to the stand-mode grasp, from its own
 - `load_model="given"`: as "payload", but the mass is the object's as the operator gives it
   (`given_mass_kg`, with its centre and height), ramped in over `GIVEN_MASS_RAMP_S` from the
   lift's start; the position is still the hands' (the payload estimator's);
+- `load_model="observed"` (measured, not the default): as "given", but the mass is the moment
+  the balance controller's load observer (`BalanceOutput.load_moment_nm`, from the robot's
+  motion alone) reads beyond its reading when the squeeze began, over g and the hands'
+  level distance ahead of the axle, capped at the given mass (`OBSERVED_MAX_MASS_KG`
+  without one): the lean follows the load the body feels instead of a time ramp;
 - `load_model="feedforward"` (the earlier attempt): from the start of the lift on, the
   change of the sensed hand forces since the lift began, rotated into the gravity-aligned
   frame, with the end-effector positions, gives the horizontal force and the moment about
@@ -74,6 +79,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from ubot5_driver.balance_model import GRAVITY_M_S2
 from ubot5_sim.pybullet_world import BUCKET_PEDESTAL_MARGIN_M
 
 from ubot5_experiments.grasp_harness import (
@@ -96,7 +102,12 @@ TETHERED_PHASES = ("squeeze", "lift")  # the integral is frozen in these phases
 # The grasp machine works in the level frame (see `_TiltedSoftware.level_frame`) from the
 # squeeze on, while it holds the object.
 LEVEL_PHASES = ("squeeze", "lift", "hold", "holding", "set_down")
-LOAD_MODELS = ("payload", "given", "feedforward", "off")
+LOAD_MODELS = ("payload", "given", "observed", "feedforward", "off")
+# `load_model="observed"`: the mass in the balance model, from the lift on, is the moment the
+# controller's load observer reads beyond its reading when the squeeze began, over g and the
+# hands' level distance ahead of the axle (capped at the given mass if one is given, else
+# at OBSERVED_MAX_MASS_KG).
+OBSERVED_MAX_MASS_KG = 5.0
 # `load_model="given"`: the object's mass as the operator gives it (with its centre and
 # height), ramped into the balance model over this long from the lift's start [s]: the
 # springs' payload estimate reads ~0.2 kg when the bucket leaves its pedestal (the arms'
@@ -160,6 +171,16 @@ NULL_SPACE_HOLD_NM_PER_RAD = 1.0
 REACH_MARGIN_M = 0.005
 
 
+def _observed_mass_kg(moment_nm: float, hands_level_m, max_mass_kg: float) -> float:
+    """The mass [kg] whose weight at the hands (level, ahead of the axle [m]) has the
+    observed moment about the axle [N m], within [0, max_mass_kg]; 0 with the hands within
+    5 cm of the axle (no lever to tell a weight by)."""
+    lever = float(hands_level_m[0])
+    if lever < 0.05:
+        return 0.0
+    return float(np.clip(moment_nm / (GRAVITY_M_S2 * lever), 0.0, max_mass_kg))
+
+
 def goal_center_xy_m(spec: BucketSpec, pedestal_clearance_m: float) -> np.ndarray:
     """Where the goal says the bucket is (base frame x, y) [m] when the robot stands with
     its torso `pedestal_clearance_m` from the bucket's pedestal."""
@@ -203,7 +224,9 @@ class BalanceTrialLog(TrialLog):
     fall_time_s: float | None = None
     # 50 Hz: "drift" (3,), "pitch" true [rad], "equilibrium" the controller's [rad],
     # "lean_ff" [rad], "payload_kg", "currents" (2,) wheel [A], "saturated",
-    # "pedestal_force" the robot's contact force on the pedestal (truth) [N]
+    # "pedestal_force" the robot's contact force on the pedestal (truth) [N], "load_moment"
+    # the balance controller's observed external moment about the axle [N m], "load_force"
+    # its observed forward force [N], "position_error" its x - x_ref [m]
     base: dict = field(default_factory=dict)
     placement: dict = field(default_factory=dict)  # `grasp_placement.Placement.summary()`
 
@@ -497,6 +520,9 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
 
     if load_model not in LOAD_MODELS:
         raise ValueError(f"load_model must be one of {LOAD_MODELS}, got {load_model!r}")
+    if load_model == "observed" and given_mass_kg is not None and not (
+            np.isfinite(given_mass_kg) and given_mass_kg > 0.0):
+        raise ValueError(f"the observed load's cap must be > 0 kg, got {given_mass_kg!r}")
     if load_model == "given" and not (given_mass_kg is not None and np.isfinite(given_mass_kg)
                                       and given_mass_kg > 0.0):
         raise ValueError(f'load_model "given" needs the object\'s mass > 0 kg, got '
@@ -542,6 +568,7 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                            settings.approach_half_width_m))
 
         station = [None]  # the odometry x the axle is kept at from the lift on [m]
+        moment_reference = [0.0]  # the load observer's moment when the squeeze began [N m]
 
         def period() -> bool:
             if station[0] is not None:
@@ -583,7 +610,8 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                 "right_current", "left_limit", "right_limit", "bucket_force")
         log.samples = {k: [] for k in keys}
         log.base = {k: [] for k in ("drift", "pitch", "equilibrium", "lean_ff", "payload_kg",
-                                    "currents", "saturated", "pedestal_force", "stage_drift")}
+                                    "currents", "saturated", "pedestal_force", "stage_drift",
+                                    "load_moment", "load_force", "position_error")}
         stage_origin = origin.copy()  # the axle where the present probing stage began
         payload = PayloadEstimator(PAYLOAD_TIME_CONSTANT_S)
         controller = robot.controller
@@ -603,7 +631,7 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
             cycle += 1
             if cycle % MACHINE_EVERY == 0:
                 software.estimate_forces(sim.time_s)
-                if load_model in ("payload", "given"):
+                if load_model in ("payload", "given", "observed"):
                     if machine.phase in LOAD_PHASES:
                         if not payload.active:
                             payload.start()
@@ -614,6 +642,11 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                         if load_model == "given":
                             mass = given_mass_kg * min(1.0, (sim.time_s - load_since)
                                                        / GIVEN_MASS_RAMP_S)
+                        elif load_model == "observed":
+                            mass = _observed_mass_kg(
+                                robot.last.load_moment_nm - moment_reference[0],
+                                software.rotation_stabilized() @ estimate.position_base_m,
+                                given_mass_kg or OBSERVED_MAX_MASS_KG)
                         controller.set_payload(mass, estimate.position_base_m)
                     elif payload.active:
                         payload.stop()
@@ -663,6 +696,8 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
             if out is not None and cycle % MACHINE_EVERY == 0:
                 if machine.phase != phase:
                     phase = machine.phase
+                    if phase == "squeeze":
+                        moment_reference[0] = robot.last.load_moment_nm
                     if phase == "lift" and station_keeping:
                         station[0] = software.odometry.pose()[0] - BACK_OFF_M
                     elif phase == "lift" and back_off:
@@ -729,6 +764,9 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                 log.base["currents"].append(np.asarray(last.currents_a, float).copy())
                 log.base["saturated"].append(bool(last.saturated))
                 log.base["pedestal_force"].append(_pedestal_force_n(sim, name))
+                log.base["load_moment"].append(last.load_moment_nm)
+                log.base["load_force"].append(last.load_force_n)
+                log.base["position_error"].append(last.position_error_m)
             if progress is not None and cycle % 2500 == 0:
                 progress(sim.time_s, machine.phase, len(log.records))
         log.outcome = outcome

@@ -44,3 +44,4 @@ balance_node:
     posture_tolerance_rad: 0.01
     payload_mass_tolerance_kg: 0.03
     payload_position_tolerance_m: 0.01
+    load_observer_gain_1_s: 10.0   # external-load observer bandwidth (balance/state load_*) [1/s]

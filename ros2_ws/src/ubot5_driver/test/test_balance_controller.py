@@ -375,3 +375,39 @@ def test_a_saturating_recovery_is_not_leaning(model):
     log = _run(controller, plant, 6.0)
     assert any(out.saturated for *_, out in log)
     assert not any(out.leaning or out.fallen for *_, out in log)
+
+
+def test_the_load_observer_finds_a_steady_push_from_the_motion_alone(model):
+    """A 10 N forward push 0.3 m above the axle from t = 1 s on, which the controller does
+    not know of: the observer reads 0 before it and [10 N, 3 N m] within a few of its time
+    constants (0.1 s) after, while the robot leans into it."""
+    ctl = BalanceController(model, K_NM_PER_A, ETA)
+    plant = _Pendulum(model.parameters(), model.parameters().equilibrium_pitch_rad)
+    dt = ctl.dt_s
+    before, after = [], []
+    for n in range(round(2.0 / dt)):
+        t = n * dt
+        out = ctl.step(*plant.sensors())
+        plant.advance(float(np.sum(out.torques_nm)), dt, 10.0 if t >= 1.0 else 0.0, 0.3)
+        if 0.5 <= t < 1.0:
+            before.append((out.load_force_n, out.load_moment_nm))
+        if t >= 1.5:
+            after.append((out.load_force_n, out.load_moment_nm))
+    assert not out.fallen
+    assert np.max(np.abs(before)) < 0.05
+    force, moment = np.mean(after, axis=0)
+    assert force == pytest.approx(10.0, rel=0.03)
+    assert moment == pytest.approx(3.0, rel=0.03)
+    assert np.ptp(np.array(after)[:, 1]) < 0.1
+
+
+def test_the_load_observer_rejects_bad_input(model):
+    from ubot5_driver.load_observer import LoadObserver, LoadObserverError
+
+    with pytest.raises(LoadObserverError):
+        LoadObserver(0.0)
+    observer = LoadObserver(10.0)
+    with pytest.raises(LoadObserverError):
+        observer.update(model.parameters(), math.nan, 0.0, 0.0, 0.0, 0.002)
+    with pytest.raises(LoadObserverError):
+        observer.update(model.parameters(), 0.0, 0.0, 0.0, 0.0, 0.0)

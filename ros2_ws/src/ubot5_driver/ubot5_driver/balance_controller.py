@@ -32,6 +32,10 @@ Per control period (500 Hz by default):
      the axle is and `freeze_integral` stops the position integral: while the hands hold an
      object that still stands on a support the robot is tethered to it and an integral
      would wind up against the tether (and throw the robot when the object lifts off);
+  4d. the external load on the body (`LoadObserver`: the forward force and the moment about
+     the axle the bare pendulum of the posture does not explain, e.g. an object's weight in
+     the hands) is estimated every period and reported in the output (`load_force_n`,
+     `load_moment_nm`); the controller does not act on it itself;
   5. fall detection: beyond `fall_pitch_rad` from the equilibrium for `fall_time_s` the
      controller declares a fall and commands 0 A until `reset()`. Leaning on something
      (more than `leaning_pitch_rad` from the equilibrium, the wheels at the current limit
@@ -53,6 +57,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ubot5_driver.balance_model import BalanceModel, Payload, PendulumParameters
+from ubot5_driver.load_observer import LoadObserver
 from ubot5_driver.pitch_estimator import PitchEstimator
 
 
@@ -102,6 +107,7 @@ class BalanceConfig:
     posture_tolerance_rad: float = 0.01  # re-derive model and gains beyond this change
     payload_mass_tolerance_kg: float = 0.03  # ... or a payload mass change beyond this
     payload_position_tolerance_m: float = 0.01  # ... or a payload move beyond this
+    load_observer_gain_1_s: float = 10.0  # the external-load estimate's bandwidth
 
     def __post_init__(self):
         for name, value in self.__dict__.items():
@@ -133,6 +139,8 @@ class BalanceOutput:
     fallen: bool
     saturated: bool
     leaning: bool = False  # on an obstacle (see the module's docstring, 5.)
+    load_force_n: float = 0.0  # external forward force on the body (4d.) [N]
+    load_moment_nm: float = 0.0  # external moment about the axle, + pitching forward [N m]
 
 
 @dataclass
@@ -258,7 +266,9 @@ class BalanceController:
                                         self.config.estimator_bias_gain_1_s2)
         self._posture: dict[str, float] = {}
         self._payload: Payload | None = None
-        self.gains = design_gains(model.parameters(), self.config)
+        self._bare_params = model.parameters()  # the posture's pendulum without a payload
+        self.gains = design_gains(self._bare_params, self.config)
+        self.load_observer = LoadObserver(self.config.load_observer_gain_1_s)
         self.reset()
 
     # Posture -----------------------------------------------------------------------------
@@ -270,7 +280,9 @@ class BalanceController:
         if not changed:
             return False
         posture = {n: float(v) for n, v in positions_rad.items() if n in self.model.joint_names}
-        self.gains = design_gains(self.model.parameters(posture, self._payload), self.config)
+        self._bare_params = self.model.parameters(posture)
+        self.gains = design_gains(self._bare_params if self._payload is None else
+                                  self.model.parameters(posture, self._payload), self.config)
         self._posture = posture
         return True
 
@@ -300,6 +312,7 @@ class BalanceController:
             raise BalanceControllerError("retune: the control rate cannot change")
         self.config = config
         self.gains = design_gains(self.gains.params, config)
+        self.load_observer.gain_1_s = config.load_observer_gain_1_s
 
     @property
     def payload(self) -> Payload | None:
@@ -337,6 +350,8 @@ class BalanceController:
         self._was_saturated = False
         self._integral_frozen = False
         self._load = (0.0, 0.0)
+        self._last_torque_nm = 0.0
+        self.load_observer.reset()
 
     def set_load_feedforward(self, horizontal_force_n: float, moment_about_axle_nm: float
                              ) -> None:
@@ -401,6 +416,9 @@ class BalanceController:
             raw = (speed - self._last_speed) / dt
             self._forward_acceleration += 0.1 * (raw - self._forward_acceleration)
         self._last_speed = speed
+        bare = self._bare_params
+        load = self.load_observer.update(bare, pitch - bare.equilibrium_pitch_rad, speed,
+                                         pitch_rate, self._last_torque_nm, dt)
 
         lean = pitch - p.equilibrium_pitch_rad
         self._beyond_s = self._beyond_s + dt if abs(lean) > c.fall_pitch_rad else 0.0
@@ -410,6 +428,7 @@ class BalanceController:
         if self._beyond_s >= c.fall_time_s:
             self.fallen = True
         if self.fallen:
+            self._last_torque_nm = 0.0
             zero = np.zeros(2)
             return BalanceOutput(zero, zero, pitch, pitch_rate, p.equilibrium_pitch_rad,
                                  estimate.gyro_bias_rad_s, speed, turn_rate, 0.0, 0.0, 0.0,
@@ -457,10 +476,11 @@ class BalanceController:
         limit = c.max_wheel_current_a
         currents = np.clip(currents, -limit, limit)  # rounding of the saturated branches
         self._was_saturated = saturated
+        self._last_torque_nm = float(np.sum(torques))
         return BalanceOutput(currents, torques, pitch, pitch_rate, p.equilibrium_pitch_rad,
                              estimate.gyro_bias_rad_s, speed, turn_rate, self._speed_ref,
                              self._turn_ref, x - self._x_ref, False, saturated,
-                             self._leaning_s >= c.leaning_time_s)
+                             self._leaning_s >= c.leaning_time_s, load.force_n, load.moment_nm)
 
     def _current_for(self, torques_nm: np.ndarray, wheel_rates: np.ndarray) -> np.ndarray:
         """Currents [A] for wheel torques: eq. 2.1 where the motor drives, 2.2 where it is

@@ -14,7 +14,9 @@ Topics (relative names, so namespaces and remapping work):
                             500 Hz balance loop cannot afford the current gateway's extra
                             hop, and thermally clipping a balancing robot's wheels would drop
                             it; the controller limits the currents itself
-  out  balance/state        ubot5_interfaces/BalanceState (reliable), `state_rate_hz`
+  out  balance/state        ubot5_interfaces/BalanceState (reliable), `state_rate_hz`; with
+                            the external load the controller observes on the body
+                            (`load_force_n`, `load_moment_nm`)
 Services:
   balance/reset            std_srvs/Trigger: re-arm after a fall (put the robot upright first)
 
@@ -91,6 +93,8 @@ CONFIG_DESCRIPTIONS = {
     "payload_mass_tolerance_kg": "re-derive them when a held payload's mass changed this much "
                                  "[kg] (the payload is core/in-process only so far)",
     "payload_position_tolerance_m": "re-derive them when a held payload moved this far [m]",
+    "load_observer_gain_1_s": "bandwidth of the external-load observer (balance/state "
+                              "load_force_n, load_moment_nm) [1/s]",
 }
 
 
@@ -291,6 +295,8 @@ class BalanceNode(Node):
         state.wheel_currents_a = [float(v) for v in out.currents_a]
         state.saturated = out.saturated
         state.falls = self._falls
+        state.load_force_n = out.load_force_n
+        state.load_moment_nm = out.load_moment_nm
         self._state_pub.publish(state)
 
     def _on_reset(self, request, response):

@@ -21,3 +21,9 @@ float64 position_error_m
 float64[2] wheel_currents_a
 bool saturated
 uint32 falls
+# External load on the body from the controller's momentum observer (the posture's pendulum
+# without a payload): forward force [N] and moment about the axle [N m], positive pitching
+# forward, in gravity-aligned axes; low-passed at `load_observer_gain_1_s`. Model errors
+# read as a steady part: compare with a reading where the load is known to be zero.
+float64 load_force_n
+float64 load_moment_nm
