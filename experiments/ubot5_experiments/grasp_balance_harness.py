@@ -119,17 +119,21 @@ BALANCE_LIFT_TIMEOUT_S = 20.0
 # The probing ends (the squeeze begins) when epsilon falls below this: 0.1 is contacts
 # within 37 deg of antipodal (epsilon = sin^2(deviation / 2)), each squeeze force 18 deg off
 # its normal: 0.33 of the normal force tangential in the grasp plane, with the weight's
-# share (the standard bucket's 9.2 N a hand at the 24 N squeeze, 0.38) 0.51 of it in all,
+# share (the standard bucket's 9.2 N a hand at the 20 N squeeze, 0.46) 0.57 of it in all,
 # inside a friction cone of 0.8 (and of 0.6). A first lateral probe of a bucket within 3 cm
 # of where the goal says meets it within 2 asin(0.03 / 0.10) = 34 deg of antipodal. The
 # stand's 0.006 (9 deg) costs a balancing robot more probes, and each one rocks and drifts
 # it (its normal estimates came out 7-40 deg off).
 BALANCE_RESIDUAL_THRESHOLD = 0.1
 # The squeeze [N] (the stand: 18 N): the base's rocking in the lift dips the normal force
-# (24 -> 12 N measured at 18 N); 24 N with the weight's share (9.2 N) is at the springs'
-# 25 N cap. And the lift [m] (the stand: 0.07 m): the bucket settles 1.2-2.6 cm in the hands
-# while the base leans back to take its weight, so the hands rise 9 cm for the bucket's 5.
-BALANCE_SQUEEZE_FORCE_N = 24.0
+# (24 -> 12 N measured at 18 N), so more than the stand's; but the squeezing shoulder's pan
+# motor runs at its current limit from the squeeze on and the thermal limit derates it
+# through the hold (2.8 -> 1.4-1.6 A at 24 N: the squeeze decays, the bucket slides), and
+# 20 N heats it (20 / 24)^2 = 0.69 as fast: 17 / 20 and 13 / 20 on robots 0 / 1 against
+# 16 / 20 and 10 / 20 at 24 N (see the README). And the lift [m] (the stand: 0.07 m): the
+# bucket settles 1.2-2.6 cm in the hands while the base leans back to take its weight, so
+# the hands rise 9 cm for the bucket's 5.
+BALANCE_SQUEEZE_FORCE_N = 20.0
 BALANCE_LIFT_HEIGHT_M = 0.09
 PAYLOAD_TIME_CONSTANT_S = 0.3
 CARRY_PHASES = ("squeeze", "lift", "hold", "holding", "set_down")
