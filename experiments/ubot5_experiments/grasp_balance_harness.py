@@ -572,7 +572,7 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                            settings.approach_half_width_m))
 
         station = [None]  # the odometry x the axle is kept at from the lift on [m]
-        moment_reference = [0.0]  # the load observer's moment when the squeeze began [N m]
+        moment_reference = 0.0  # the load observer's moment when the squeeze began [N m]
 
         def period() -> bool:
             if station[0] is not None:
@@ -648,7 +648,7 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                                                        / GIVEN_MASS_RAMP_S)
                         elif load_model == "observed":
                             mass = _observed_mass_kg(
-                                robot.last.load_moment_nm - moment_reference[0],
+                                robot.last.load_moment_nm - moment_reference,
                                 software.rotation_stabilized() @ estimate.position_base_m,
                                 given_mass_kg or OBSERVED_MAX_MASS_KG)
                         controller.set_payload(mass, estimate.position_base_m)
@@ -701,7 +701,7 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                 if machine.phase != phase:
                     phase = machine.phase
                     if phase == "squeeze":
-                        moment_reference[0] = robot.last.load_moment_nm
+                        moment_reference = robot.last.load_moment_nm
                     if phase == "lift" and station_keeping:
                         station[0] = software.odometry.pose()[0] - BACK_OFF_M
                     elif phase == "lift" and back_off:

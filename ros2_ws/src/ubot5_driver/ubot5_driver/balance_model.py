@@ -78,16 +78,22 @@ class PendulumParameters:
         """Body pitch [rad] that puts the centre of mass straight above the axle."""
         return -math.atan2(self.body_com_base_m[0], self.body_com_base_m[2])
 
+    def mass_matrix(self, lean_rad: float = 0.0) -> np.ndarray:
+        """The pendulum's mass matrix on [x, d] at a lean from the upright [rad] (the
+        coupling M l cos d; 0: the linearisation)."""
+        m, lever, r = self.body_mass_kg, self.com_distance_m, self.wheel_radius_m
+        coupling = m * lever * math.cos(lean_rad)
+        return np.array([[m + self.wheel_mass_kg + self.wheel_spin_inertia_kg_m2 / r**2,
+                          coupling],
+                         [coupling, self.body_pitch_inertia_kg_m2 + m * lever**2]])
+
     def pitch_dynamics(self, wheel_viscous_nm_s_per_rad: float = 0.0
                        ) -> tuple[np.ndarray, np.ndarray]:
         """Continuous (A, B): state [x, d, x', d'] ([m], [rad], [m/s], [rad/s]), input the
         total wheel torque [N m]. Viscous wheel friction (both wheels together, on the
         wheel-to-body velocity x'/r - d') is optional."""
         m, lever, r = self.body_mass_kg, self.com_distance_m, self.wheel_radius_m
-        mass = np.array([[m + self.wheel_mass_kg + self.wheel_spin_inertia_kg_m2 / r**2,
-                          m * lever],
-                         [m * lever, self.body_pitch_inertia_kg_m2 + m * lever**2]])
-        inverse = np.linalg.inv(mass)
+        inverse = np.linalg.inv(self.mass_matrix())
         b = wheel_viscous_nm_s_per_rad
         # Generalised forces: [tau / r, M g l d - tau] with the friction torque -b (x'/r - d').
         stiffness = np.array([[0.0, 0.0], [0.0, m * GRAVITY_M_S2 * lever]])

@@ -64,11 +64,7 @@ class LoadObserver:
         if dt_s <= 0.0:
             raise LoadObserverError(f"time step must be > 0 s, got {dt_s!r}")
         m, lever, r = params.body_mass_kg, params.com_distance_m, params.wheel_radius_m
-        mass = np.array([[m + params.wheel_mass_kg + params.wheel_spin_inertia_kg_m2 / r**2,
-                          m * lever * math.cos(lean_rad)],
-                         [m * lever * math.cos(lean_rad),
-                          params.body_pitch_inertia_kg_m2 + m * lever**2]])
-        momentum = mass @ np.array([speed_m_s, lean_rate_rad_s])
+        momentum = params.mass_matrix(lean_rad) @ np.array([speed_m_s, lean_rate_rad_s])
         if self._integral is None:
             self._integral = momentum.copy()
             return self.estimate
