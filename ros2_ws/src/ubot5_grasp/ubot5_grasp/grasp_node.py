@@ -80,10 +80,12 @@ class GraspNode(Node):
         self._phase_events: list[str] = []
         self._outcome = None
         self._active_goal = None  # goal handle being executed
-        self._preempt = False
+        self._newest_goal = None  # goal handle accepted last: any older goal is preempted
+        self._unfinished_goals = 0  # accepted goals whose execute callback has not returned
         self._t_s = None
         ActionServer(self, Grasp, "grasp", execute_callback=self._execute,
                      goal_callback=self._on_goal, cancel_callback=self._on_cancel,
+                     handle_accepted_callback=self._on_accepted,
                      callback_group=self._group)
         self.create_service(Trigger, "grasp/release", self._on_release,
                             callback_group=self._group)
@@ -193,19 +195,23 @@ class GraspNode(Node):
         if not self._goal_values_ok(goal):
             self._warn("grasp goal rejected: values must be finite, >= 0 (threshold < 1)")
             return GoalResponse.REJECT
-        with self._lock:
-            running = self._active_goal is not None
-        if running and self._p["second_goal_policy"] == "reject":
-            self._warn("grasp goal rejected: a grasp is running (second_goal_policy reject)")
-            return GoalResponse.REJECT
         missing = [m for link in self._links.values() for m in link.services_ready()]
         if missing:
             self._warn(f"grasp goal rejected: compliance controller not available ({missing})")
             return GoalResponse.REJECT
-        if running:
-            with self._lock:
-                self._preempt = True
+        # Counted here, not in the execute callback: a second goal can arrive before the
+        # first one's execute callback has run.
+        with self._lock:
+            if self._unfinished_goals and self._p["second_goal_policy"] == "reject":
+                self._warn("grasp goal rejected: a grasp is running (second_goal_policy reject)")
+                return GoalResponse.REJECT
+            self._unfinished_goals += 1
         return GoalResponse.ACCEPT
+
+    def _on_accepted(self, goal_handle) -> None:
+        with self._lock:
+            self._newest_goal = goal_handle
+        goal_handle.execute()
 
     def _on_cancel(self, _goal_handle) -> CancelResponse:
         return CancelResponse.ACCEPT
@@ -233,7 +239,8 @@ class GraspNode(Node):
             with self._lock:
                 outcome, self._outcome = self._outcome, None
                 rows, self._records = self._records, []
-                preempt = self._preempt and goal_handle is self._active_goal
+                preempt = (goal_handle is not None and goal_handle is self._active_goal
+                           and self._newest_goal is not goal_handle)
                 if goal_handle is not None and not cancelled and (
                         goal_handle.is_cancel_requested or preempt):
                     cancelled = True
@@ -262,13 +269,13 @@ class GraspNode(Node):
             with self._lock:
                 if self._active_goal is None:
                     self._active_goal = goal_handle
-                    self._preempt = False
                     break
             time.sleep(POLL_S)
         try:
             return self._run_goal(goal_handle, goal)
         finally:
             with self._lock:
+                self._unfinished_goals -= 1
                 if self._active_goal is goal_handle:
                     self._active_goal = None
 
