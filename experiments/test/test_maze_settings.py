@@ -29,3 +29,16 @@ def test_the_maze_runs_the_yield_bias_and_the_re_arm_unless_told_otherwise():
     assert not TrialSettings().navigator  # drive mode: no balancing navigator option
     assert _trial_overrides(["rearm_detector=0"]) == {"rearm_detector": False}
     assert _trial_overrides(["rearm_detector=1"]) == {"rearm_detector": True}
+
+
+def test_sweep_overrides_are_checked_against_the_sweep_config():
+    import pytest
+
+    from ubot5_experiments.maze_experiment import _sweep_overrides
+
+    assert _sweep_overrides(["period_s=3", "outer_y_m=0.19"]) == {"period_s": 3.0,
+                                                                  "outer_y_m": 0.19}
+    with pytest.raises(ValueError, match="--sweep takes"):
+        _sweep_overrides(["period=3"])
+    with pytest.raises(ValueError, match="inner_y_m must be below"):
+        _sweep_overrides(["period_s=3", "inner_y_m=0.2"])

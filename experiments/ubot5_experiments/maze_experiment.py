@@ -55,7 +55,8 @@ def _trial(args):
     import sys
 
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    maze_seed, time_limit_s, plots_dir, animate, balance, navigator, compliance, trial = args
+    (maze_seed, time_limit_s, plots_dir, animate, balance, navigator, compliance, sweep,
+     trial) = args
     from pathlib import Path
 
     from ubot5_planner.occupancy_grid import GridGeometry
@@ -65,7 +66,7 @@ def _trial(args):
     from ubot5_experiments.maze.pictures import trial_animation, trial_figure
 
     settings = TrialSettings(time_limit_s=time_limit_s, balance=balance, navigator=navigator,
-                             compliance=compliance, **trial)
+                             compliance=compliance, sweep=sweep, **trial)
 
     def report(now, state, bumps):
         print(f"  maze {maze_seed}: t = {now:.0f} s, {state}, {bumps} bumps", file=sys.stderr,
@@ -110,6 +111,10 @@ def _extra_args(extra):
                         help="a NavigatorConfig field to change (repeatable; for A/B runs)")
     parser.add_argument("--compliance", action="append", default=[], metavar="FIELD=VALUE",
                         help="a ComplianceConfig field to change (repeatable; for A/B runs)")
+    parser.add_argument("--sweep", action="append", default=[], metavar="FIELD=VALUE",
+                        help="an ArmSweepConfig field to change (repeatable; period_s > 0 "
+                             "turns the bumper arms' sweep on; with it use --trial-setting "
+                             "contact_on_threshold_n=5)")
     parser.add_argument("--trial-setting", action="append", default=[], metavar="FIELD=VALUE",
                         help="a numeric TrialSettings field to change (repeatable; e.g. "
                              "rearm_detector=1, contact_on_threshold_n=3)")
@@ -120,12 +125,31 @@ def _extra_args(extra):
         args.mazes = [int(k) for k in args.mazes.split(",") if k.strip()]
         args.navigator = numeric_overrides(args.navigator)
         args.compliance = numeric_overrides(args.compliance)
+        args.sweep = _sweep_overrides(args.sweep)
         args.trial_setting = _trial_overrides(args.trial_setting)
     except ValueError as exc:
         raise SystemExit(f"maze: {exc}") from exc
     if any(k < 0 for k in args.mazes):
         raise SystemExit("maze: --mazes takes indices >= 0")
     return args
+
+
+def _sweep_overrides(items) -> dict:
+    """FIELD=VALUE strings for ArmSweepConfig, checked by building one."""
+    from dataclasses import fields
+
+    from ubot5_planner.arm_sweep import ArmSweepConfig, ArmSweepError
+
+    names = {f.name for f in fields(ArmSweepConfig)}
+    out = numeric_overrides(items)
+    unknown = sorted(set(out) - names)
+    if unknown:
+        raise ValueError(f"--sweep takes {sorted(names)}, got {unknown}")
+    try:
+        ArmSweepConfig(**out)
+    except (ArmSweepError, TypeError) as exc:
+        raise ValueError(f"--sweep: {exc}") from exc
+    return out
 
 
 def _trial_overrides(items) -> dict:
@@ -158,7 +182,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     seeds = [1000 * options.seed + k for k in indices]
     plots = options.plots_dir
     tasks = [(s, time_limit, str(plots), k == 0, balance, extra.navigator, extra.compliance,
-              extra.trial_setting) for k, s in enumerate(seeds)]
+              extra.sweep, extra.trial_setting) for k, s in enumerate(seeds)]
     progress.log(f"maze: {trials} mazes, {'balancing' if balance else 'drive mode'}")
     results = []
     plots.mkdir(parents=True, exist_ok=True)
@@ -203,7 +227,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "falls": int(sum(r["falls"] for r in results)),
         "leaning_on_a_wall": sum(r["state"] == "leaning on a wall" for r in results),
         "navigator_overrides": extra.navigator, "compliance_overrides": extra.compliance,
-        "trial_overrides": extra.trial_setting,
+        "trial_overrides": extra.trial_setting, "sweep_overrides": extra.sweep,
     }
     rows = [(r["seed"], "yes" if r["success"] else r["state"], f"{r['time_s']:.0f}",
              f"{r['path_ratio']:.2f}", r["bumps"], r["body_collisions"],
