@@ -1,8 +1,9 @@
 """The maze trial's defaults: the yield bias and the re-arm in both modes, the balancing
 navigator options under the explicit settings only."""
 
+import pytest
 from ubot5_experiments.maze.closed_loop import MAZE_COMPLIANCE, TrialSettings, balancing_defaults
-from ubot5_experiments.maze_experiment import _trial_overrides
+from ubot5_experiments.maze_experiment import _sweep_overrides, _trial_overrides
 
 
 def test_balancing_defaults_fill_only_what_is_not_set():
@@ -32,10 +33,6 @@ def test_the_maze_runs_the_yield_bias_and_the_re_arm_unless_told_otherwise():
 
 
 def test_sweep_overrides_are_checked_against_the_sweep_config():
-    import pytest
-
-    from ubot5_experiments.maze_experiment import _sweep_overrides
-
     assert _sweep_overrides(["period_s=3", "outer_y_m=0.19"]) == {"period_s": 3.0,
                                                                   "outer_y_m": 0.19}
     with pytest.raises(ValueError, match="--sweep takes"):
