@@ -1,5 +1,6 @@
 """The balancing robot over DDS: simulator in balance mode and balance_node (wheel currents
-straight to the motors); 30 s of simulated time driving and turning while the right arm swings."""
+straight to the motors); 30 s of simulated time driving and turning while the right arm swings;
+a payload put into the balance model over balance/set_payload."""
 
 import math
 import time
@@ -7,11 +8,12 @@ import time
 import numpy as np
 import pytest
 from conftest import ROOT, NodeProcess
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Point, Twist
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
 from ubot5_interfaces.msg import BalanceState
+from ubot5_interfaces.srv import SetPayload
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 SIM_SECONDS = 30.0
@@ -123,3 +125,43 @@ def test_balances_30_s_while_driving_and_moving_an_arm(balancing, probe):
     assert np.all(np.isfinite(loads)) and np.any(loads != 0.0)
     assert np.percentile(np.abs(loads[:, 0]), 95) < 8.0, "observed force"
     assert np.percentile(np.abs(loads[:, 1]), 95) < 2.0, "observed moment"
+
+
+def _wait_state(probe, predicate, timeout_s: float = 30.0):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        states = probe.messages("/balance/state")
+        if states and predicate(states[-1]):
+            return states[-1]
+        time.sleep(0.05)
+    last = probe.messages("/balance/state")
+    raise AssertionError(f"balance/state never matched; last {last[-1] if last else None}")
+
+
+def test_a_payload_over_the_service_moves_the_model_equilibrium(balancing, probe):
+    from ubot5_driver.balance_model import WHEEL_JOINTS, BalanceModel, Payload
+
+    def request(mass_kg, x=0.3, ramp_s=0.5):
+        return SetPayload.Request(mass_kg=mass_kg, position_m=Point(x=x, z=0.45), ramp_s=ramp_s)
+
+    for bad, words in ((request(math.nan), "mass"), (request(1.0, x=3.0), "axle"),
+                       (request(1.0, ramp_s=-1.0), "ramp")):
+        answer = probe.call(SetPayload, "/balance/set_payload", bad)
+        assert not answer.success and words in answer.message, answer.message
+    assert _wait_state(probe, lambda s: True).payload_mass_kg == 0.0
+    joints = probe.messages("/joint_states")[-1]
+    posture = {n: q for n, q in zip(joints.name, joints.position) if n not in WHEEL_JOINTS}
+    model = BalanceModel()
+    bare = model.parameters(posture).equilibrium_pitch_rad
+    shift = model.parameters(posture, Payload(1.0, (0.3, 0.0, 0.45))).equilibrium_pitch_rad - bare
+    assert shift < -0.01  # 1 kg 0.3 m ahead: the model leans back
+
+    answer = probe.call(SetPayload, "/balance/set_payload", request(1.0))
+    assert answer.success, answer.message
+    held = _wait_state(probe, lambda s: abs(s.payload_mass_kg - 1.0) < 0.035)
+    assert held.state == "balancing"
+    assert held.equilibrium_pitch_rad - bare == pytest.approx(shift, abs=0.25 * abs(shift))
+    assert probe.call(SetPayload, "/balance/set_payload", request(0.0, ramp_s=0.0)).success
+    dropped = _wait_state(probe, lambda s: s.payload_mass_kg == 0.0)
+    assert dropped.equilibrium_pitch_rad == pytest.approx(bare, abs=0.25 * abs(shift))
+    assert dropped.state == "balancing" and dropped.falls == 0

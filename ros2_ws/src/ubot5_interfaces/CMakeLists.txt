@@ -23,6 +23,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/RemoveObjects.srv"
   "srv/SetControlMode.srv"
   "srv/SetGoals.srv"
+  "srv/SetPayload.srv"
   "srv/SetStart.srv"
   "srv/SpawnBucket.srv"
   "srv/SpawnWalls.srv"

@@ -44,4 +44,8 @@ balance_node:
     posture_tolerance_rad: 0.01
     payload_mass_tolerance_kg: 0.03
     payload_position_tolerance_m: 0.01
+    # balance/set_payload bounds (a held object in the pendulum model)
+    max_payload_kg: 5.0
+    max_payload_distance_m: 1.0    # from the axle
+    max_payload_ramp_s: 10.0
     load_observer_gain_1_s: 10.0   # external-load observer bandwidth (balance/state load_*) [1/s]

@@ -16,9 +16,15 @@ Topics (relative names, so namespaces and remapping work):
                             it; the controller limits the currents itself
   out  balance/state        ubot5_interfaces/BalanceState (reliable), `state_rate_hz`; with
                             the external load the controller observes on the body
-                            (`load_force_n`, `load_moment_nm`)
+                            (`load_force_n`, `load_moment_nm`) and the payload in the
+                            model (`payload_mass_kg`)
 Services:
   balance/reset            std_srvs/Trigger: re-arm after a fall (put the robot upright first)
+  balance/set_payload      ubot5_interfaces/SetPayload: an object the robot holds (mass at a
+                            point in base_link, ramped in over control time) becomes part of
+                            the pendulum: equilibrium and gains include it; mass 0 drops it.
+                            Refused beyond `max_payload_kg` / `max_payload_distance_m` /
+                            `max_payload_ramp_s`, with NaN, or before the first sensor data
 
 On a fall (pitch beyond `fall_pitch_rad` from the equilibrium) the node logs an error, keeps
 commanding 0 A and reports state "fallen" until reset. Leaning on an obstacle (beyond
@@ -33,6 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 
 import numpy as np
 from geometry_msgs.msg import Twist
@@ -42,6 +49,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 from ubot5_description.actuators import load_actuator_table
 from ubot5_interfaces.msg import BalanceState
+from ubot5_interfaces.srv import SetPayload
 from ubot5_node_support.log_throttle import KeyedThrottle
 from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import ParameterRangeError, declare_described
@@ -53,6 +61,7 @@ from ubot5_driver.balance_controller import (
     WheelState,
 )
 from ubot5_driver.balance_model import WHEEL_JOINTS, BalanceModel, BalanceModelError
+from ubot5_driver.payload_ramp import PayloadLimits, PayloadRamp, PayloadRampError
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -91,7 +100,7 @@ CONFIG_DESCRIPTIONS = {
     "estimator_bias_gain_1_s2": "pitch filter: gyro bias learning gain [1/s^2]",
     "posture_tolerance_rad": "re-derive the model and gains when a joint moved this far [rad]",
     "payload_mass_tolerance_kg": "re-derive them when a held payload's mass changed this much "
-                                 "[kg] (the payload is core/in-process only so far)",
+                                 "[kg] (balance/set_payload)",
     "payload_position_tolerance_m": "re-derive them when a held payload moved this far [m]",
     "load_observer_gain_1_s": "bandwidth of the external-load observer (balance/state "
                               "load_force_n, load_moment_nm) [1/s]",
@@ -129,6 +138,8 @@ class BalanceNode(Node):
         self._last_posture_s = -np.inf
         self._last_output = None
         self._current_msg = JointState(name=list(WHEEL_JOINTS))
+        self._payload = PayloadRamp(p["payload_limits"])
+        self._payload_applied: tuple[float, tuple] | None = None
 
         self._current_pub = self.create_publisher(JointState, p["current_topic"], COMMAND_QOS)
         self._state_pub = self.create_publisher(BalanceState, "balance/state", COMMAND_QOS)
@@ -137,6 +148,7 @@ class BalanceNode(Node):
         self.create_subscription(Imu, "imu", self._on_imu, qos_profile_sensor_data)
         self.create_subscription(Twist, "cmd_vel", self._on_cmd_vel, COMMAND_QOS)
         self.create_service(Trigger, "balance/reset", self._on_reset)
+        self.create_service(SetPayload, "balance/set_payload", self._on_set_payload)
         gains = self.controller.gains
         self.get_logger().info(
             f"balance controller up: {p['config'].rate_hz:.0f} Hz, currents on "
@@ -161,6 +173,14 @@ class BalanceNode(Node):
                                        0.1, 1000.0),
             "state_rate_hz": declare("state_rate_hz", 50.0, "balance/state rate [Hz]",
                                      0.1, 1000.0),
+            "payload_limits": PayloadLimits(
+                declare("max_payload_kg", PayloadLimits().max_mass_kg,
+                        "balance/set_payload: heaviest payload accepted [kg]", 0.0, 100.0),
+                declare("max_payload_distance_m", PayloadLimits().max_distance_m,
+                        "balance/set_payload: farthest payload point from the axle [m]",
+                        0.0, 10.0),
+                declare("max_payload_ramp_s", PayloadLimits().max_ramp_s,
+                        "balance/set_payload: longest ramp [s]", 0.0, 600.0)),
         }
 
     def _warn(self, text: str) -> None:
@@ -237,6 +257,32 @@ class BalanceNode(Node):
         except (BalanceModelError, ValueError) as exc:
             self._warn(f"posture not used: {exc}")
 
+    def _update_payload(self, now_s: float) -> None:
+        mass = self._payload.mass_at(now_s)
+        wanted = (mass, tuple(self._payload.position_base_m))
+        if wanted == self._payload_applied:
+            return
+        try:
+            self.controller.set_payload(*wanted)
+        except (BalanceControllerError, BalanceModelError, ValueError) as exc:
+            self._warn(f"payload not used: {exc}")
+        self._payload_applied = wanted
+
+    def _on_set_payload(self, request, response):
+        now_s = math.nan if self._last_pair_ns is None else self._last_pair_ns * 1e-9
+        p = request.position_m
+        try:
+            self._payload.request(now_s, request.mass_kg, (p.x, p.y, p.z), request.ramp_s)
+        except PayloadRampError as exc:
+            response.success, response.message = False, f"payload refused: {exc}"
+            self.get_logger().warning(response.message)
+            return response
+        response.success = True
+        response.message = (f"payload {request.mass_kg:.2f} kg at ({p.x:.2f}, {p.y:.2f}, "
+                            f"{p.z:.2f}) m in base_link, over {request.ramp_s:.1f} s")
+        self.get_logger().info(response.message)
+        return response
+
     # The control period ----------------------------------------------------------------------
     def _control(self, msg: Imu, joints: JointState, elapsed_s: float | None) -> None:
         now_s = _stamp_s(msg.header.stamp)
@@ -248,6 +294,7 @@ class BalanceNode(Node):
         elif elapsed_s is not None and elapsed_s < 0.2 * period_s:
             elapsed_s = 0.2 * period_s
         self._update_posture(joints, now_s)
+        self._update_payload(now_s)
         w = self._wheel_index
         gyro = (msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z)
         accel = (msg.linear_acceleration.x, msg.linear_acceleration.y,
@@ -297,6 +344,8 @@ class BalanceNode(Node):
         state.falls = self._falls
         state.load_force_n = out.load_force_n
         state.load_moment_nm = out.load_moment_nm
+        payload = self.controller.payload
+        state.payload_mass_kg = 0.0 if payload is None else payload.mass_kg
         self._state_pub.publish(state)
 
     def _on_reset(self, request, response):

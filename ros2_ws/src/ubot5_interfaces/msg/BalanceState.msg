@@ -27,3 +27,5 @@ uint32 falls
 # read as a steady part: compare with a reading where the load is known to be zero.
 float64 load_force_n
 float64 load_moment_nm
+# Mass of the held object in the pendulum model [kg] (balance/set_payload; 0: none).
+float64 payload_mass_kg
