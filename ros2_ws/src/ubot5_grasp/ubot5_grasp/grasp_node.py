@@ -39,6 +39,7 @@ from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import declare_described
 
 from ubot5_grasp.arm_link import ArmLink
+from ubot5_grasp.goal_admission import POLICIES, GoalAdmission
 from ubot5_grasp.grasp_machine import (
     ARMS,
     REASON_CANCELLED,
@@ -50,7 +51,6 @@ from ubot5_grasp.grasp_machine import (
 )
 from ubot5_grasp.grasp_settings import DESCRIPTIONS, GraspSettings, GraspSettingsError
 
-POLICIES = ("reject", "preempt")
 POLL_S = 0.02
 
 
@@ -79,9 +79,7 @@ class GraspNode(Node):
         self._records: list = []  # feedback rows not yet published: (record, phase)
         self._phase_events: list[str] = []
         self._outcome = None
-        self._active_goal = None  # goal handle being executed
-        self._newest_goal = None  # goal handle accepted last: any older goal is preempted
-        self._unfinished_goals = 0  # accepted goals whose execute callback has not returned
+        self._goals = GoalAdmission(p["second_goal_policy"])  # under self._lock
         self._t_s = None
         ActionServer(self, Grasp, "grasp", execute_callback=self._execute,
                      goal_callback=self._on_goal, cancel_callback=self._on_cancel,
@@ -199,18 +197,15 @@ class GraspNode(Node):
         if missing:
             self._warn(f"grasp goal rejected: compliance controller not available ({missing})")
             return GoalResponse.REJECT
-        # Counted here, not in the execute callback: a second goal can arrive before the
-        # first one's execute callback has run.
         with self._lock:
-            if self._unfinished_goals and self._p["second_goal_policy"] == "reject":
+            if not self._goals.admit():
                 self._warn("grasp goal rejected: a grasp is running (second_goal_policy reject)")
                 return GoalResponse.REJECT
-            self._unfinished_goals += 1
         return GoalResponse.ACCEPT
 
     def _on_accepted(self, goal_handle) -> None:
         with self._lock:
-            self._newest_goal = goal_handle
+            self._goals.accepted(goal_handle)
         goal_handle.execute()
 
     def _on_cancel(self, _goal_handle) -> CancelResponse:
@@ -218,7 +213,7 @@ class GraspNode(Node):
 
     def _on_release(self, request, response):
         with self._lock:
-            if self._active_goal is not None:
+            if self._goals.running:
                 response.success, response.message = False, "a grasp is running"
                 return response
             released = self.machine.release()
@@ -239,8 +234,7 @@ class GraspNode(Node):
             with self._lock:
                 outcome, self._outcome = self._outcome, None
                 rows, self._records = self._records, []
-                preempt = (goal_handle is not None and goal_handle is self._active_goal
-                           and self._newest_goal is not goal_handle)
+                preempt = goal_handle is not None and self._goals.preempted(goal_handle)
                 if goal_handle is not None and not cancelled and (
                         goal_handle.is_cancel_requested or preempt):
                     cancelled = True
@@ -267,17 +261,14 @@ class GraspNode(Node):
         # Wait for a preempted grasp to wind down, then for a held object to be released.
         while True:
             with self._lock:
-                if self._active_goal is None:
-                    self._active_goal = goal_handle
+                if self._goals.start(goal_handle):
                     break
             time.sleep(POLL_S)
         try:
             return self._run_goal(goal_handle, goal)
         finally:
             with self._lock:
-                self._unfinished_goals -= 1
-                if self._active_goal is goal_handle:
-                    self._active_goal = None
+                self._goals.finished(goal_handle)
 
     def _run_goal(self, goal_handle, goal):
         with self._lock:
