@@ -82,3 +82,12 @@ def test_new_targets_are_only_the_moved_ones():
     assert set(moved) == {"left", "right"}
     assert np.allclose(moved["left"], sweep.targets(1.0, True)["left"])
     assert sweep.new_targets(2.0, False) == {}  # held where the sweep left them
+
+
+def test_the_sweep_can_move_the_spheres_ahead_of_the_posture():
+    sweep = ArmSweep(POSTURE, ArmSweepConfig(period_s=4.0, ahead_x_m=0.22))
+    for t in np.linspace(0.0, 4.0, 9):
+        for target in sweep.targets(t, True).values():
+            assert target[0] == pytest.approx(0.22) and target[2] == pytest.approx(0.319)
+    with pytest.raises(ArmSweepError):
+        ArmSweepConfig(period_s=4.0, ahead_x_m=-0.1)

@@ -43,9 +43,12 @@ class ArmSweepConfig:
     period_s: float = 0.0
     inner_y_m: float = 0.04  # the sphere (r 0.04) then reaches the centre line
     outer_y_m: float = 0.19
+    # sphere centre ahead of base_link while sweeping [m] (0: the posture's): farther ahead
+    # the spheres lead the wheels and the chassis by more, so a slower sweep covers them
+    ahead_x_m: float = 0.0
 
     def __post_init__(self):
-        for name in ("period_s", "inner_y_m", "outer_y_m"):
+        for name in ("period_s", "inner_y_m", "outer_y_m", "ahead_x_m"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ArmSweepError(f"{name} must be a finite number >= 0, got {value!r}")
@@ -101,6 +104,8 @@ class ArmSweep:
             for arm, point in self.posture_base_m.items():
                 target = point.copy()
                 target[1] = math.copysign(self.offset_y_m(arm, now_s), point[1])
+                if self.config.ahead_x_m > 0:
+                    target[0] = self.config.ahead_x_m
                 self._held[arm] = target
         return {arm: target.copy() for arm, target in self._held.items()}
 
