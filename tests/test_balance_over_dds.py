@@ -81,7 +81,9 @@ def test_balances_30_s_while_driving_and_moving_an_arm(balancing, probe):
     probe.clear("/sim/truth/base_pose")
     probe.clear("/balance/state")
     tilt_max = 0.0
-    deadline = time.monotonic() + 4 * SIM_SECONDS / REAL_TIME_FACTOR
+    # a guard against a stalled graph, not a speed test: a loaded 2-core machine ran the
+    # lockstep loop at 0.23 of real time (27.7 s simulated in 120 s wall)
+    deadline = time.monotonic() + 10 * SIM_SECONDS / REAL_TIME_FACTOR
     sim_t = 0.0
     while sim_t < SIM_SECONDS and time.monotonic() < deadline:
         poses = probe.messages("/sim/truth/base_pose")
