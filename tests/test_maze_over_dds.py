@@ -39,9 +39,11 @@ def _one_wall_room():
 @pytest.fixture(scope="module")
 def crossing():
     maze = _one_wall_room()
+    # wall_timeout_s guards against a stalled graph: ~390 s on 2 cores with nothing else
+    # running, and a machine with two more busy processes ran out of 480 s 52 s simulated in
     settings = CrossingSettings(real_time_factor=1.0, lockstep_timeout_s=0.05,
                                 publish_rate_hz=250.0, time_limit_s=150.0,
-                                wall_timeout_s=480.0, grid_cells=45,
+                                wall_timeout_s=720.0, grid_cells=45,
                                 log_dir=ROOT / "results" / "test_logs" / "maze_over_dds")
     lines = []
     result = DdsCrossing(maze, settings, env=dict(os.environ), progress=lines.append).run()
