@@ -118,7 +118,7 @@ class NavigatorNode(Node):
             raise ParameterValueError(f"bumper posture: {exc}") from exc
         try:
             self._sweep_config = ArmSweepConfig(p["sweep_period_s"], p["sweep_inner_y_m"],
-                                                p["sweep_outer_y_m"])
+                                                p["sweep_outer_y_m"], p["sweep_ahead_x_m"])
             self._end_effectors = end_effectors
             self._sweep = ArmSweep(end_effectors, self._sweep_config)
         except ArmSweepError as exc:
@@ -271,6 +271,10 @@ class NavigatorNode(Node):
             "sweep_outer_y_m": declare("sweep_outer_y_m", ArmSweepConfig().outer_y_m,
                                        "sweep: outermost end-effector centre from the centre "
                                        "line [m]", 0.0, 0.5),
+            "sweep_ahead_x_m": declare("sweep_ahead_x_m", ArmSweepConfig().ahead_x_m,
+                                       "sweep: end-effector centres this far ahead of "
+                                       "base_link while sweeping (0: the posture's) [m]",
+                                       0.0, 0.5),
             "contact_sources": declare("contact_sources", "",
                                        "comma-separated ContactEvent sources taken as bumps "
                                        "(e.g. 'deflection': the compliance controller's, as in "
