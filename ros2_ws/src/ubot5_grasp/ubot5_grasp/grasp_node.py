@@ -39,7 +39,7 @@ from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import declare_described
 
 from ubot5_grasp.arm_link import ArmLink
-from ubot5_grasp.goal_admission import POLICIES, GoalAdmission
+from ubot5_grasp.goal_admission import GoalAdmission
 from ubot5_grasp.grasp_machine import (
     ARMS,
     REASON_CANCELLED,
@@ -70,6 +70,7 @@ class GraspNode(Node):
         self._throttle = KeyedThrottle(2.0)
         p, settings = self._declare_parameters()
         self._p = p
+        self._goals = GoalAdmission(p["second_goal_policy"])  # under self._lock; checks it
         self.machine = GraspMachine(settings)
         self._lock = threading.Lock()
         self._group = ReentrantCallbackGroup()
@@ -79,7 +80,6 @@ class GraspNode(Node):
         self._records: list = []  # feedback rows not yet published: (record, phase)
         self._phase_events: list[str] = []
         self._outcome = None
-        self._goals = GoalAdmission(p["second_goal_policy"])  # under self._lock
         self._t_s = None
         ActionServer(self, Grasp, "grasp", execute_callback=self._execute,
                      goal_callback=self._on_goal, cancel_callback=self._on_cancel,
@@ -109,8 +109,6 @@ class GraspNode(Node):
                                        "compliance states older than this (wall time) pause "
                                        "the grasp [s]", 0.01, 10.0),
         }
-        if p["second_goal_policy"] not in POLICIES:
-            raise GraspSettingsError(f"second_goal_policy must be one of {POLICIES}")
         defaults = GraspSettings()
         values = {}
         for f in fields(GraspSettings):
