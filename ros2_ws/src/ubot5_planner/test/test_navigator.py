@@ -575,37 +575,6 @@ def test_a_turn_blocked_both_ways_backs_up_and_replans():
     assert robot.pose[0] < x_turned - 0.1  # reversed along the path driven
 
 
-def test_a_turn_blocked_both_ways_after_turning_in_place_reverses_straight():
-    """Where the path driven ends in a turn in place, retracing it would turn in place again
-    (blocked: the back-up would end where it began, and the same turn would follow, as a
-    wheel against a wall end beside it did for 600 s in a maze): it reverses straight."""
-    guide = _FixedHeading(0.0)
-    config = NavigatorConfig(turn_stall_s=3.0)
-    nav = Navigator(guide, config)
-    robot = Kinematic(yaw=0.0)
-    nav.start(0.0, robot.pose)
-    _, t = _run(nav, robot, 5.0)  # east
-    guide.heading_rad = math.pi / 2
-    _, t = _run(nav, robot, 15.0, t0=t, until=lambda: nav.state == "driving" and abs(
-        robot.pose[2] - math.pi / 2) < config.resume_drive_rad)  # turned north in place
-    guide.heading_rad = math.pi / 2 + 2.0
-    _turn_blocked(robot, 0)
-    turned = tuple(robot.pose)
-    rows = []
-    _run(nav, robot, 40.0, t0=t, on_step=lambda t, r, n: rows.append(
-        (n.state, r.pose)), until=lambda: nav.stats.turn_stalls >= 2
-         and nav.state != "backing_up" and any(s == "backing_up" for s, _ in rows))
-    backing = [pose for state, pose in rows if state == "backing_up"]
-    assert nav.stats.turn_stalls == 2 and backing
-    yaw = turned[2]  # facing north (within resume_drive_rad); turns get nowhere from here
-    assert robot.pose[2] == pytest.approx(yaw)
-    back = -((robot.pose[0] - turned[0]) * math.cos(yaw) + (robot.pose[1] - turned[1])
-             * math.sin(yaw))
-    side = -(robot.pose[0] - turned[0]) * math.sin(yaw) + (robot.pose[1] - turned[1]) * math.cos(
-        yaw)
-    assert back > config.backup_distance_m - 0.01 and abs(side) < 0.005  # straight back
-
-
 def test_a_blocked_turn_in_place_while_backing_up_ends_the_back_up():
     nav, robot, _ = _bumped_after_an_l(25)  # reversing round its corner turns in place
     blocked = {"on": False}

@@ -80,9 +80,8 @@ class NavigatorConfig:
     turn_commit_rad: float = math.pi
     # Turning in place that gains < turn_stall_rad of yaw in turn_stall_s (0: off) is blocked
     # (an arm or the body resting on a wall, or a heading error flipping sign about 180 deg):
-    # it turns the other way round; blocked that way too, it backs up (straight, for
-    # backup_distance_m) and re-plans. While backing up, a blocked turn in place ends the
-    # back-up.
+    # it turns the other way round; blocked that way too, it backs up and re-plans. While
+    # backing up, a blocked turn in place ends the back-up.
     turn_stall_s: float = 3.0
     turn_stall_rad: float = 0.05
     linear_accel_m_s2: float = 0.4
@@ -243,7 +242,6 @@ class Navigator:
         self._backup_turning = False  # reversing: turning in place onto the path driven
         self._turn_sign = 0.0  # turning in place: the direction it began in (+1 left)
         self._turn_forced = False  # ... kept to the end of the turn (after a turn stall)
-        self._backup_straight = False  # this back-up reverses straight (a turn blocked both ways)
         self._turn_progress: tuple[float, float] | None = None  # (yaw [rad], since [s])
 
     # -- commands ----------------------------------------------------------------------------
@@ -253,7 +251,6 @@ class Navigator:
         self._start_time = now_s if self._start_time is None else self._start_time
         self._last_time = now_s
         self._last_pose = tuple(float(v) for v in pose)
-        self._backup_straight = False
         self._replan(now_s, pose)
 
     def stop(self, now_s: float) -> None:
@@ -314,9 +311,6 @@ class Navigator:
             elif self.state == "turning" and self._turn_stalled(now_s, yaw):
                 self.stats.turn_stalls += 1
                 if self._turn_forced:
-                    # retracing would turn in place again where the path driven did: reverse
-                    # straight instead (a wheel or the body against a wall end beside it)
-                    self._backup_straight = True
                     self._set("bumped", now_s, "blocked turning in place either way")
                 else:
                     self._turn_sign = -self._turn_sign
@@ -341,10 +335,7 @@ class Navigator:
                 travelled = math.hypot(x - self._backup_from[0], y - self._backup_from[1])
             if travelled >= self._backup_progress[0] + 0.01:
                 self._backup_progress = (travelled, now_s)
-            if self._backup_straight:
-                target_w, retraced, in_place = 0.0, False, False
-            else:
-                target_w, retraced, in_place = self._backup_turn(x, y, yaw)
+            target_w, retraced, in_place = self._backup_turn(x, y, yaw)
             turn_blocked = False
             if in_place:
                 self._backup_progress = (self._backup_progress[0], now_s)
@@ -355,9 +346,7 @@ class Navigator:
             stalled = now_s - self._backup_progress[1] >= c.backup_stall_s or turn_blocked
             if stalled or retraced or travelled >= c.max_backup_distance_m or (
                     travelled >= c.backup_distance_m
-                    and (self._backup_straight
-                         or self.wall_clearance_m(x, y) >= c.turn_clearance_m)):
-                self._backup_straight = False
+                    and self.wall_clearance_m(x, y) >= c.turn_clearance_m):
                 self.stats.inserted_contacts += self.guide.insert(self._contacts)
                 self._contacts.clear()
                 self._replan(now_s, (x, y, yaw))
