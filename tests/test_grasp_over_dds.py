@@ -1,7 +1,8 @@
 """The grasp action server over DDS, through the node graph (simulator, motor interface,
 compliance controller, grasp server): a goal is accepted and a second one rejected while it
 runs, the first probe comes back as feedback (a Table 6.1 row), and a cancel leaves the arms
-compliant and clear of the bucket with reason "cancelled"."""
+compliant and clear of the bucket with reason "cancelled"; a goal that gives the object's mass
+hands it to the balance controller's `balance/set_payload` for the lift and the hold."""
 
 import math
 import time
@@ -12,9 +13,10 @@ from action_msgs.msg import GoalStatus
 from conftest import ROOT, ActionSide, NodeProcess
 from geometry_msgs.msg import Point
 from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 from ubot5_interfaces.action import Grasp
 from ubot5_interfaces.msg import ComplianceState
-from ubot5_interfaces.srv import SpawnBucket
+from ubot5_interfaces.srv import SetPayload, SpawnBucket
 
 ROS2 = ROOT / "scripts" / "bin" / "ros2"
 GRASP_CONFIG = ROOT / "ros2_ws" / "src" / "ubot5_grasp" / "config" / "grasp.yaml"
@@ -74,7 +76,9 @@ def _goal() -> Grasp.Goal:
     return goal
 
 
-def test_grasp_round_trip_with_feedback_and_cancel(stack, probe):
+@pytest.fixture(scope="module")
+def bucket(stack, probe):
+    """The arms in the ready posture and the simulator's default bucket on its pedestal."""
     from ubot5_grasp.ready_posture import load_ready_posture
 
     posture = load_ready_posture()
@@ -85,6 +89,8 @@ def test_grasp_round_trip_with_feedback_and_cancel(stack, probe):
     spawned = probe.call(SpawnBucket, "/sim/spawn_bucket", SpawnBucket.Request())
     assert spawned.success, spawned.message
 
+
+def test_grasp_round_trip_with_feedback_and_cancel(bucket, probe):
     side = ActionSide(probe, Grasp, "grasp")
     feedback = []
     try:
@@ -127,3 +133,51 @@ def test_grasp_round_trip_with_feedback_and_cancel(stack, probe):
         p = state.endpoint_position
         clearance = np.hypot(p.x - BUCKET_CENTER_BASE[0], p.y - BUCKET_CENTER_BASE[1])
         assert clearance > BUCKET_RADIUS_M + 0.04  # released: off the bucket's surface
+
+
+def test_a_held_mass_goes_to_the_balance_model_from_the_lift_until_the_release(bucket, probe):
+    """A goal with the object's mass: the grasp server sends it to `balance/set_payload` (a
+    stand-in server here; the robot is in its stand) as the lift begins, at the hands, ramped,
+    and 0 kg when `grasp/release` sets the object down."""
+    received = []  # (request, the grasp's phase feedback seen so far)
+    phases = []
+
+    def on_request(request, response):
+        received.append((request, list(phases)))
+        response.success, response.message = True, "recorded"
+        return response
+
+    server = probe.node.create_service(SetPayload, "/balance/set_payload", on_request)
+    side = ActionSide(probe, Grasp, "grasp")
+    try:
+        assert side.client.wait_for_server(timeout_sec=20.0)
+        goal = _goal()
+        goal.object_mass_kg = -1.0
+        assert not side.wait(side.client.send_goal_async(goal), 20.0, "negative mass").accepted
+        goal.object_mass_kg = 1.88
+        handle = side.wait(side.client.send_goal_async(
+            goal, feedback_callback=lambda f: phases.append(f.feedback.phase)), 20.0, "goal")
+        assert handle.accepted
+        done = side.wait(handle.get_result_async(), 600.0, "grasp result")
+        assert done.result.success, done.result.message
+        assert phases.count("lift") == 1
+        assert len(received) >= 1
+        first, seen = received[0]
+        # Sent as the lift began: after the probe, before the hold (the "lift" row reaches
+        # the test a poll later than the request; the squeeze's shares the probe's row).
+        assert "probe" in seen and "hold" not in seen, (seen, phases)
+        assert first.mass_kg == pytest.approx(1.88) and first.ramp_s == pytest.approx(1.0)
+        hands = [probe.messages(f"/{arm}_arm/compliance_state")[-1].endpoint_position
+                 for arm in ("left", "right")]
+        middle = np.mean([[p.x, p.y, p.z] for p in hands], axis=0)
+        sent = received[-1][0].position_m
+        # The last point sent is within the re-send threshold (2 cm) of the held hands.
+        assert np.linalg.norm(middle - [sent.x, sent.y, sent.z]) < 0.03
+        assert all(r.mass_kg == pytest.approx(1.88) for r, _ in received)
+        count = len(received)
+        released = probe.call(Trigger, "/grasp/release", Trigger.Request(), timeout_s=90.0)
+        assert released.success, released.message
+        assert len(received) == count + 1 and received[-1][0].mass_kg == 0.0
+    finally:
+        side.close()
+        probe.node.destroy_service(server)

@@ -599,8 +599,12 @@ class MotorInterfaceNode(Node):
                 goal_handle.succeed()
             else:
                 goal_handle.abort()
-        log = self.get_logger().info if result.success else self.get_logger().warning
-        log(f"{arm.name} arm reduce_stiction: {result.message}")
+        text = f"{arm.name} arm reduce_stiction: {result.message}"
+        # One call site per severity: rclpy refuses a second severity at the same line.
+        if result.success:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
         return result
 
 

@@ -8,6 +8,9 @@ grasp:
     second_goal_policy: reject   # a goal while one runs: reject | preempt
     use_force_normals: true      # {arm}_arm/wrench_filtered for the force normal
     max_input_age_s: 0.5         # older compliance states pause the grasp [s]
+    payload_service: balance/set_payload  # a goal's object_mass_kg goes here from the lift on ('' = never)
+    payload_ramp_s: 1.0          # the held mass ramps into the balance model over this [s]
+    payload_move_threshold_m: 0.02  # the hands moved this far re-send the mass's point [m]
     default_center_m: [0.23, 0.0, 0.495]
     approach_half_width_m: 0.25
     grasp_height_fraction: 0.2

@@ -1,7 +1,8 @@
 """Command-line client of the `grasp` action: one grasp, Table 6.1 printed as it probes.
 
     ros2 run ubot5_grasp grasp_client [--ready] [--center X Y Z] [--height H]
-        [--threshold EPS] [--max-probes N] [--squeeze N] [--lift M] [--release]
+        [--threshold EPS] [--max-probes N] [--squeeze N] [--lift M] [--mass KG]
+        [--release]
 
 --ready publishes the ready posture (config/ready_posture.yaml) on joint_position_commands
 and waits `--ready-wait` seconds first; --release calls grasp/release after a success.
@@ -37,6 +38,8 @@ def _parse(argv):
     parser.add_argument("--max-probes", type=int, default=0)
     parser.add_argument("--squeeze", type=float, default=0.0, help="squeeze force [N]")
     parser.add_argument("--lift", type=float, default=0.0, help="lift height [m]")
+    parser.add_argument("--mass", type=float, default=0.0,
+                        help="object mass [kg] for a balancing robot's balance model (0: none)")
     parser.add_argument("--release", action="store_true", help="set down and let go after")
     parser.add_argument("--timeout", type=float, default=600.0, help="[s] wall time")
     return parser.parse_args(argv)
@@ -73,7 +76,7 @@ def _run(node, args) -> int:
             rclpy.spin_once(node, timeout_sec=0.05)
     goal = Grasp.Goal(object_height_m=args.height, residual_threshold=args.threshold,
                       max_probes=args.max_probes, squeeze_force_n=args.squeeze,
-                      lift_height_m=args.lift)
+                      lift_height_m=args.lift, object_mass_kg=args.mass)
     if args.center is not None:
         goal.use_object_center = True
         goal.object_center = Point(x=args.center[0], y=args.center[1], z=args.center[2])

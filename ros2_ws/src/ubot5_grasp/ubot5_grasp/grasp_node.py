@@ -13,6 +13,12 @@ new one starts). After a successful grasp the object stays held; `grasp/release`
 Cancel: the object is set down if lifted, the squeeze relaxed and the arms left compliant;
 the result then has reason "cancelled".
 
+A balancing robot: a goal with `object_mass_kg` > 0 has that mass sent to the balance
+controller (`payload_service`, ubot5_interfaces/SetPayload, default `balance/set_payload`) at
+the hands from the lift on, ramped in over `payload_ramp_s`, and taken back when the grasp
+stops holding (`payload_handoff.PayloadHandoff`). Without the service (a robot in its stand)
+the grasp runs as it would and the node warns once.
+
 The node never reads the simulator's truth; it sees the compliance controller's state and
 the force estimator's wrench only.
 """
@@ -34,6 +40,7 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 from ubot5_interfaces.action import Grasp
+from ubot5_interfaces.srv import SetPayload
 from ubot5_node_support.log_throttle import KeyedThrottle
 from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import declare_described
@@ -50,6 +57,7 @@ from ubot5_grasp.grasp_machine import (
     GraspMachine,
 )
 from ubot5_grasp.grasp_settings import DESCRIPTIONS, GraspSettings, GraspSettingsError
+from ubot5_grasp.payload_handoff import PayloadHandoff, PayloadHandoffError, PayloadRequest
 
 POLL_S = 0.02
 
@@ -72,6 +80,7 @@ class GraspNode(Node):
         self._p = p
         self._goals = GoalAdmission(p["second_goal_policy"])  # under self._lock; checks it
         self.machine = GraspMachine(settings)
+        self._payload = PayloadHandoff(p["payload_ramp_s"], p["payload_move_threshold_m"])
         self._lock = threading.Lock()
         self._group = ReentrantCallbackGroup()
         timer_group = MutuallyExclusiveCallbackGroup()
@@ -87,6 +96,9 @@ class GraspNode(Node):
                      callback_group=self._group)
         self.create_service(Trigger, "grasp/release", self._on_release,
                             callback_group=self._group)
+        self._payload_client = (self.create_client(SetPayload, p["payload_service"],
+                                                   callback_group=self._group)
+                                if p["payload_service"] else None)
         self.create_timer(1.0 / p["control_rate_hz"], self._on_timer, callback_group=timer_group)
         self.get_logger().info(
             f"grasp server up: action 'grasp', {p['control_rate_hz']:g} Hz, second goals "
@@ -108,6 +120,16 @@ class GraspNode(Node):
             "max_input_age_s": declare("max_input_age_s", 0.5,
                                        "compliance states older than this (wall time) pause "
                                        "the grasp [s]", 0.01, 10.0),
+            "payload_service": declare("payload_service", "balance/set_payload",
+                                       "SetPayload service of the balance controller that "
+                                       "takes a goal's object_mass_kg from the lift on (empty: "
+                                       "never called)"),
+            "payload_ramp_s": declare("payload_ramp_s", 1.0,
+                                      "the held mass ramps into the balance model over this "
+                                      "from the lift's start [s]", 0.0, 10.0),
+            "payload_move_threshold_m": declare("payload_move_threshold_m", 0.02,
+                                                "the hands moved this far re-send the held "
+                                                "mass's point [m]", 0.001, 0.5),
         }
         defaults = GraspSettings()
         values = {}
@@ -160,6 +182,14 @@ class GraspNode(Node):
             self._t_s = t_s
             for arm, order in out.orders.items():
                 self._links[arm].carry_out(order)
+            try:
+                due = self._payload.update(t_s, self.machine.phase,
+                                           [senses[arm].endpoint_m for arm in ARMS])
+            except PayloadHandoffError as exc:
+                self._warn(f"held mass not sent to the balance model: {exc}")
+                due = None
+            if due is not None:
+                self._send_payload(due)
             if out.record is not None:
                 self._records.append((out.record, "probe"))
                 self._log_probe(out.record)
@@ -167,6 +197,29 @@ class GraspNode(Node):
                 self._records.append((self.machine.records[-1], self.machine.phase))
             if out.outcome is not None:
                 self._outcome = out.outcome
+
+    def _send_payload(self, due: PayloadRequest) -> None:
+        if self._payload_client is None:
+            return
+        name = self._payload_client.srv_name
+        if not self._payload_client.service_is_ready():
+            if due.mass_kg > 0.0:
+                self._warn(f"{name} not available: the held {due.mass_kg:g} kg is not in the "
+                           "balance model (fine for a robot in its stand)")
+            return
+        p = due.position_base_m
+        request = SetPayload.Request(mass_kg=float(due.mass_kg), ramp_s=float(due.ramp_s),
+                                     position_m=_point(p))
+        self.get_logger().info(f"{name}: {due.mass_kg:g} kg at ({p[0]:.3f}, {p[1]:.3f}, "
+                               f"{p[2]:.3f}) m, ramp {due.ramp_s:.2f} s")
+        self._payload_client.call_async(request).add_done_callback(
+            functools.partial(self._on_payload_answer, name))
+
+    def _on_payload_answer(self, name: str, future) -> None:
+        answer = future.result() if future.exception() is None else None
+        if answer is None or not answer.success:
+            why = future.exception() if answer is None else answer.message
+            self._warn(f"{name} refused the held mass: {why}")
 
     def _log_probe(self, record) -> None:
         parts = []
@@ -181,11 +234,11 @@ class GraspNode(Node):
     # -- the action --------------------------------------------------------------------------
     def _goal_values_ok(self, goal) -> bool:
         values = [goal.object_height_m, goal.residual_threshold, goal.squeeze_force_n,
-                  goal.lift_height_m]
+                  goal.lift_height_m, goal.object_mass_kg]
         if goal.use_object_center:
             values += [goal.object_center.x, goal.object_center.y, goal.object_center.z]
         return (all(math.isfinite(v) for v in values) and goal.max_probes >= 0
-                and min(values[:4]) >= 0 and goal.residual_threshold < 1.0)
+                and min(values[:5]) >= 0 and goal.residual_threshold < 1.0)
 
     def _on_goal(self, goal) -> GoalResponse:
         if not self._goal_values_ok(goal):
@@ -284,6 +337,7 @@ class GraspNode(Node):
             self._outcome, self._records = None, []
             try:
                 self.machine.start(request, self._t_s if self._t_s is not None else 0.0)
+                self._payload.begin(goal.object_mass_kg)
             except GraspError as exc:
                 goal_handle.abort()
                 return Grasp.Result(success=False, reason=REASON_LIMITS, message=str(exc))
@@ -308,10 +362,15 @@ class GraspNode(Node):
             result.lifted_height_m = float(outcome.lifted_height_m)
         else:
             result.reason, result.message = REASON_LIMITS, "no outcome: inputs stopped?"
-        log = self.get_logger().info if result.success else self.get_logger().warning
-        log(f"grasp {'succeeded' if result.success else 'failed'}: "
-            f"{result.reason or 'held'} ({result.message}); {result.probes_used} probes, "
-            f"epsilon {result.epsilon:.4f}")
+        text = (f"grasp {'succeeded' if result.success else 'failed'}: "
+                f"{result.reason or 'held'} ({result.message}); {result.probes_used} probes, "
+                f"epsilon {result.epsilon:.4f}")
+        # One call site per severity: rclpy refuses a second severity at the same line (a
+        # success after a failure raised here and aborted the goal).
+        if result.success:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
         if result.success:
             goal_handle.succeed()
         elif outcome is not None and outcome.reason == REASON_CANCELLED \
