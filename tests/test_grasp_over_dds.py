@@ -2,7 +2,8 @@
 compliance controller, grasp server): a goal is accepted and a second one rejected while it
 runs, the first probe comes back as feedback (a Table 6.1 row), and a cancel leaves the arms
 compliant and clear of the bucket with reason "cancelled"; a goal that gives the object's mass
-hands it to the balance controller's `balance/set_payload` for the lift and the hold."""
+hands it to the balance controller's `balance/set_payload` for the lift and the hold; under
+`second_goal_policy: preempt` a second goal preempts the running one."""
 
 import math
 import time
@@ -181,3 +182,37 @@ def test_a_held_mass_goes_to_the_balance_model_from_the_lift_until_the_release(b
     finally:
         side.close()
         probe.node.destroy_service(server)
+
+
+def test_a_second_goal_preempts_the_running_one_under_the_preempt_policy(bucket, stack, probe):
+    """The grasp server restarted with `second_goal_policy:=preempt`: a second goal while the
+    first runs is accepted, the first ends aborted with reason "preempted", and the second
+    then runs (its first probe comes back as feedback) until it is cancelled."""
+    index = next(i for i, p in enumerate(stack) if "grasp_server" in p.log_path.name)
+    stack[index].stop()
+    stack[index] = NodeProcess(ROS2, "run", "ubot5_grasp", "grasp", "--ros-args",
+                               "--params-file", str(GRASP_CONFIG), "-p",
+                               "second_goal_policy:=preempt", log_name="grasp_server_preempt")
+    side = ActionSide(probe, Grasp, "grasp")
+    feedback = []
+    try:
+        assert side.client.wait_for_server(timeout_sec=30.0), stack[index].output()[-2000:]
+        first = side.wait(side.client.send_goal_async(_goal()), 20.0, "first goal")
+        assert first.accepted
+        side.spin_for(3.0)  # the first goal is running
+        second = side.wait(side.client.send_goal_async(
+            _goal(), feedback_callback=feedback.append), 20.0, "second goal")
+        assert second.accepted
+        preempted = side.wait(first.get_result_async(), 90.0, "the preempted goal's result")
+        assert preempted.status == GoalStatus.STATUS_ABORTED
+        assert preempted.result.reason == "preempted", preempted.result.message
+        deadline = time.monotonic() + 90.0
+        while not any(f.feedback.phase == "probe" for f in feedback):
+            assert time.monotonic() < deadline, "the second goal sent no probe within 90 s"
+            side.spin_for(0.1)
+        side.wait(second.cancel_goal_async(), 20.0, "cancel")
+        done = side.wait(second.get_result_async(), 60.0, "the second goal's result")
+    finally:
+        side.close()
+    assert done.status == GoalStatus.STATUS_CANCELED and done.result.reason == "cancelled"
+    assert done.result.probes_used >= 1
