@@ -575,6 +575,35 @@ def test_a_turn_blocked_both_ways_backs_up_and_replans():
     assert robot.pose[0] < x_turned - 0.1  # reversed along the path driven
 
 
+def test_a_back_up_whose_turn_in_place_is_blocked_at_once_reverses_straight():
+    """A turn blocked both ways where the path driven ended in a turn in place: retracing it
+    would turn in place again, blocked too (a wheel against a wall end beside it turned for
+    636 s so in a maze, the back-up ending where it began each time); the back-up reverses
+    straight instead, backup_distance_m, and re-plans from there."""
+    guide = _FixedHeading(0.0)
+    config = NavigatorConfig(turn_stall_s=3.0)
+    nav = Navigator(guide, config)
+    robot = Kinematic(yaw=0.0)
+    nav.start(0.0, robot.pose)
+    _, t = _run(nav, robot, 5.0)  # east
+    guide.heading_rad = math.pi / 2
+    _, t = _run(nav, robot, 15.0, t0=t, until=lambda: nav.state == "driving" and abs(
+        robot.pose[2] - math.pi / 2) < config.resume_drive_rad)  # turned north in place
+    guide.heading_rad = math.pi / 2 + 2.0
+    _turn_blocked(robot, 0)
+    turned = tuple(robot.pose)
+    rows = []
+    _run(nav, robot, 40.0, t0=t, on_step=lambda t, r, n: rows.append((n.state, r.pose)),
+         until=lambda: nav.stats.replans >= 2)  # the start's, then the back-up's
+    states = [state for state, _ in rows]
+    assert "backing_up" in states and nav.stats.turn_stalls == 3  # both ways, then the rear's
+    backed = [pose for state, pose in rows if state == "backing_up"][-1]
+    yaw = turned[2]
+    back = -((backed[0] - turned[0]) * math.cos(yaw) + (backed[1] - turned[1]) * math.sin(yaw))
+    side = -(backed[0] - turned[0]) * math.sin(yaw) + (backed[1] - turned[1]) * math.cos(yaw)
+    assert back > config.backup_distance_m - 0.01 and abs(side) < 0.005  # straight back
+
+
 def test_a_blocked_turn_in_place_while_backing_up_ends_the_back_up():
     nav, robot, _ = _bumped_after_an_l(25)  # reversing round its corner turns in place
     blocked = {"on": False}

@@ -14,17 +14,18 @@ centre, sweep into unknown walls too); ramps the speed references linearly. On a
 contact event from a compliant end-effector) it stops (braking at `bump_decel_m_s2`) and
 backs up by odometry along the path it drove before the bump (the rear steered onto it, gain
 `backup_turn_gain_per_s`, at most `backup_max_turn_rate_rad_s`, turning in place where the
-path driven turned in place; 0 reverses straight): nothing senses behind, and only where the
-body has been is known to be clear. It reverses `backup_distance_m` and on until the circle
-the robot sweeps turning in place (`turn_clearance_m` from its centre: the end-effectors
-reach 0.28 m) is clear of every wall patch felt so far (at most `max_backup_distance_m`; or
-until the path driven is used up; or until reversing gains less than 1 cm in
-`backup_stall_s`: something behind), then inserts every contact sensed since the bump into
-the planner, re-plans and goes on. Within `approach_distance_m` of a wall patch felt before
-it drives at `approach_speed_m_s` at most. Driving forward that gains < 1 cm by odometry in
-`drive_stall_s` is a bump too (something holds the body where no end-effector feels it: a
-wall end between the two spheres), put into the grid 0.15 m ahead. Stops at a goal, or when
-no path is left.
+path driven turned in place; 0 reverses straight; a turn in place blocked before it has
+reversed `backup_distance_m` reverses straight from there): nothing senses behind, and only
+where the body has been is known to be clear. It reverses `backup_distance_m` and on until
+the circle the robot sweeps turning in place (`turn_clearance_m` from its centre: the
+end-effectors reach 0.28 m) is clear of every wall patch felt so far (at most
+`max_backup_distance_m`; or until the path driven is used up; or until reversing gains less
+than 1 cm in `backup_stall_s`: something behind), then inserts every contact sensed since
+the bump into the planner, re-plans and goes on. Within `approach_distance_m` of a wall
+patch felt before it drives at `approach_speed_m_s` at most. Driving forward that gains < 1
+cm by odometry in `drive_stall_s` is a bump too (something holds the body where no
+end-effector feels it: a wall end between the two spheres), put into the grid 0.15 m ahead.
+Stops at a goal, or when no path is left.
 
 `update()` takes the odometry pose in the grid frame and returns the body twist for
 /cmd_vel (and whether it explores: drives where the way ahead is new, for `arm_sweep`).
@@ -81,7 +82,9 @@ class NavigatorConfig:
     # Turning in place that gains < turn_stall_rad of yaw in turn_stall_s (0: off) is blocked
     # (an arm or the body resting on a wall, or a heading error flipping sign about 180 deg):
     # it turns the other way round; blocked that way too, it backs up and re-plans. While
-    # backing up, a blocked turn in place ends the back-up.
+    # backing up, a blocked turn in place ends the back-up, unless it has not reversed
+    # backup_distance_m yet: then it reverses straight from there (retracing a path driven
+    # that ended in a turn in place would turn in place again, and the same stall follow).
     turn_stall_s: float = 3.0
     turn_stall_rad: float = 0.05
     linear_accel_m_s2: float = 0.4
@@ -242,6 +245,7 @@ class Navigator:
         self._backup_turning = False  # reversing: turning in place onto the path driven
         self._turn_sign = 0.0  # turning in place: the direction it began in (+1 left)
         self._turn_forced = False  # ... kept to the end of the turn (after a turn stall)
+        self._backup_straight = False  # this back-up reverses straight (its turn was blocked)
         self._turn_progress: tuple[float, float] | None = None  # (yaw [rad], since [s])
 
     # -- commands ----------------------------------------------------------------------------
@@ -326,6 +330,7 @@ class Navigator:
                 self._backup_progress = (0.0, now_s)
                 self._retrace = len(self._driven) - 1
                 self._backup_turning = False
+                self._backup_straight = False
                 self._set("backing_up", now_s, "backing up")
         elif self.state == "backing_up":
             c = self.config
@@ -335,12 +340,19 @@ class Navigator:
                 travelled = math.hypot(x - self._backup_from[0], y - self._backup_from[1])
             if travelled >= self._backup_progress[0] + 0.01:
                 self._backup_progress = (travelled, now_s)
-            target_w, retraced, in_place = self._backup_turn(x, y, yaw)
+            if self._backup_straight:
+                target_w, retraced, in_place = 0.0, False, False
+            else:
+                target_w, retraced, in_place = self._backup_turn(x, y, yaw)
             turn_blocked = False
             if in_place:
                 self._backup_progress = (self._backup_progress[0], now_s)
                 turn_blocked = self._turn_stalled(now_s, yaw)
                 self.stats.turn_stalls += turn_blocked
+                if turn_blocked and travelled < c.backup_distance_m:
+                    self._backup_straight, turn_blocked = True, False
+                    target_w, in_place = 0.0, False
+                    self.message = "backing up: turn blocked, reversing straight"
             else:
                 self._turn_progress = None
             stalled = now_s - self._backup_progress[1] >= c.backup_stall_s or turn_blocked
