@@ -70,3 +70,13 @@ def test_the_observed_moment_becomes_a_mass_at_the_hands():
     assert _observed_mass_kg(moment, (0.27, 0.0, 0.5), 1.0) == 1.0  # capped
     assert _observed_mass_kg(-moment, (0.27, 0.0, 0.5), 5.0) == 0.0  # lifts nothing
     assert _observed_mass_kg(moment, (0.02, 0.0, 0.5), 5.0) == 0.0  # no lever to tell by
+
+
+def test_trial_ids_are_parsed_sorted_and_refused_when_malformed():
+    from ubot5_experiments.grasp import _extra_args
+
+    assert _extra_args(["--balance", "--trial-ids", "8, 2,5,2"]).trial_ids == [2, 5, 8]
+    assert _extra_args(["--balance"]).trial_ids == []
+    for bad in ("2,x", "-1"):
+        with pytest.raises(SystemExit):
+            _extra_args(["--balance", "--trial-ids", bad])

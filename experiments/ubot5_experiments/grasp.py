@@ -113,6 +113,9 @@ def _extra_args(extra):
     parser.add_argument("--placement", action="store_true",
                         help="balancing: place itself from a first probe before the grasp "
                              "(default: grasp from where the robot stands)")
+    parser.add_argument("--trial-ids", default="",
+                        help="balancing: run only these trials of the --trials drawn, e.g. "
+                             "2,5,8 (same draws and robot; for A/B runs on chosen trials)")
     parser.add_argument("--target-ahead-m", type=float, default=None,
                         help="balancing: self-placement target, the object's centre this far "
                              "ahead of the axle, level [m] (default ubot5_grasp.self_placement."
@@ -120,6 +123,13 @@ def _extra_args(extra):
     args, unknown = parser.parse_known_args(list(extra))
     if unknown:
         raise SystemExit(f"grasp: unknown options {unknown}")
+    try:
+        args.trial_ids = sorted({int(k) for k in args.trial_ids.split(",") if k.strip()})
+    except ValueError:
+        raise SystemExit(f"grasp: --trial-ids takes indices like 2,5,8, got "
+                         f"{args.trial_ids!r}") from None
+    if any(k < 0 for k in args.trial_ids):
+        raise SystemExit("grasp: --trial-ids takes indices >= 0")
     try:
         args.grasp_setting = {"residual_threshold": args.residual_threshold,
                               **_grasp_overrides(args.grasp_setting)}
@@ -279,11 +289,15 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     specs = draw_buckets(options.seed, trials)
     gains_path = _gains_path(options, progress)
     extra = _extra_args(options.extra)
+    if extra.trial_ids and not extra.balance:
+        raise SystemExit("grasp: --trial-ids is for --balance runs")
+    if extra.trial_ids and extra.trial_ids[-1] >= trials:
+        raise SystemExit(f"grasp: --trial-ids must be below --trials ({trials})")
     if extra.balance:
         return _run_balancing(options, progress, specs, gains_path, extra.load_model,
                               extra.clearance_m, extra.placement, extra.target_ahead_m,
                               extra.carry_tolerance_m, extra.null_hold_nm_per_rad,
-                              extra.grasp_setting)
+                              extra.grasp_setting, extra.trial_ids)
     progress.log(f"{trials} trials on robot seed {options.seed}, {options.jobs} job(s); gains "
                  f"{gains_path or 'nominal'}")
     tasks = [_Task(options.seed, i, spec, gains_path) for i, spec in enumerate(specs)]
@@ -385,24 +399,27 @@ PLACEMENT_DRIVE_M = 0.005  # a self-placement that moved the robot more than thi
 
 def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m=None,
                    placement=False, target_ahead_m=None, carry_tolerance_m=None,
-                   null_hold_nm_per_rad=0.0, grasp_overrides=None):
-    """The standard bucket at the drawn offsets, grasped while balancing."""
+                   null_hold_nm_per_rad=0.0, grasp_overrides=None, trial_ids=()):
+    """The standard bucket at the drawn offsets, grasped while balancing (the trials
+    `trial_ids` of those drawn, default all)."""
     from ubot5_experiments.grasp_balance_harness import PEDESTAL_CLEARANCE_M
     from ubot5_experiments.grasp_harness import BucketSpec
     from ubot5_experiments.grasp_scoring import PROBING, score_trial
 
     out = options.plots_dir
     specs = [BucketSpec(offset_xy_m=d.offset_xy_m, **STANDARD_BUCKET) for d in drawn]
-    trials = len(specs)
+    indices = list(trial_ids) or list(range(len(specs)))
+    trials = len(indices)
     clearance_m = PEDESTAL_CLEARANCE_M if clearance_m is None else clearance_m
-    progress.log(f"{trials} trials balancing, robot seed {options.seed}, load model "
+    progress.log(f"{trials} trials balancing ({'all' if not trial_ids else indices}), "
+                 f"robot seed {options.seed}, load model "
                  f"{load_model}, torso {100 * clearance_m:.1f} cm from the pedestal, "
                  f"{options.jobs} job(s)")
     tasks = [_Task(options.seed, i, spec, gains_path, True, load_model, clearance_m,
                    placement, target_ahead_m, carry_tolerance_m, null_hold_nm_per_rad,
                    tuple(sorted((grasp_overrides or {}).items())))
-             for i, spec in enumerate(specs)]
-    scores = [None] * trials
+             for i, spec in enumerate(specs) if i in indices]
+    by_trial = {}
     context = multiprocessing.get_context("spawn")
     with context.Pool(max(1, min(options.jobs, trials))) as pool:
         for done, (index, log) in enumerate(pool.imap_unordered(_run_task, tasks), 1):
@@ -433,7 +450,8 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
                                           > PEDESTAL_CONTACT_N)
             score["held_ignoring_pedestal"] = bool(score.get("success", False)) and not log.fell
             score["success"] = score["held_ignoring_pedestal"] and not score["leant_on_pedestal"]
-            scores[index] = score
+            score["trial"] = index
+            by_trial[index] = score
             progress.update("trials", done, trials,
                             f"#{index}: {'ok' if score['success'] else 'FAIL'} "
                             f"({'fell, ' if log.fell else ''}"
@@ -441,9 +459,10 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
                             f"{score.get('reason') or 'held'}, "
                             f"drift {100 * score.get('max_drift_m', math.nan):.1f} cm, "
                             f"{log.wall_s:.0f} s)")
+    scores = [by_trial[i] for i in indices]
     successes = sum(s["success"] for s in scores)
     metrics = {
-        "mode": "balance", "trials": trials, "successes": successes,
+        "mode": "balance", "trials": trials, "trial_ids": indices, "successes": successes,
         "success_rate": successes / trials, "falls": sum(s["fell"] for s in scores),
         "leant_on_pedestal": sum(s["leant_on_pedestal"] for s in scores),
         "leant_on_pedestal_while_probing": sum(
@@ -484,14 +503,14 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
     def cm(value):
         return f"{100 * value:.1f}" if value is not None and math.isfinite(value) else "-"
 
-    rows = [(i, cm(s["offset_m"]), s.get("probes", "-"), cm(s.get("probing_drift_m")),
+    rows = [(s["trial"], cm(s["offset_m"]), s.get("probes", "-"), cm(s.get("probing_drift_m")),
              cm(s.get("max_drift_m")), cm(s.get("lift_m")),
              "-" if s.get("slip_m") is None or not math.isfinite(s["slip_m"])
              else f"{1000 * s['slip_m']:.1f}",
              "yes" if s["fell"] else "no", "yes" if s["leant_on_pedestal"] else "no",
              "yes" if s["success"] else "no", s.get("reason") or ("held" if s["success"]
                                                                   else "-"))
-            for i, s in enumerate(scores)]
+            for s in scores]
     notes = [f"balancing: success {successes}/{trials} = {100 * metrics['success_rate']:.0f} % "
              f"(target >= 80 %), falls {metrics['falls']}, leant on the pedestal "
              f"{metrics['leant_on_pedestal']} ({metrics['leant_on_pedestal_while_probing']} while "
