@@ -31,6 +31,10 @@ What the robot's software does in addition to the stand-mode grasp, from its own
   position loop saturated the wheels at lift-off and went unstable;
 - `back_off`: as the lift begins the base backs off `BACK_OFF_M` (a twist command), away
   from the pedestal;
+- with `GraspSettings.squeeze_delay_s` > 0 (measured, not the default): before the squeeze
+  the robot rolls back by the wheel odometry to where the grasp began, the hands held where
+  they are on the floor (`SQUEEZE_WAIT`): the probing drift is what the lift's forward roll
+  adds to;
 - `level_frame` (default on): from the squeeze on, the grasp machine sees and commands the
   hands in the base frame as it was tilted when the squeeze began, kept level with the
   IMU's tilt (its equilibrium targets re-sent every step, rotated): a base leaning back no
@@ -103,6 +107,13 @@ TETHERED_PHASES = ("squeeze", "lift")  # the integral is frozen in these phases
 # squeeze on, while it holds the object.
 LEVEL_PHASES = ("squeeze", "lift", "hold", "holding", "set_down")
 LOAD_MODELS = ("payload", "given", "observed", "feedforward", "off")
+# The harness's name for the squeeze phase's first `squeeze_delay_s`: not tethered, not
+# carrying, the position hold on; the axle driven back to where the grasp began (the wheel
+# odometry's distance at the wait's start, at RETURN_SPEED_M_S: slow, since a balancing base
+# first rolls forward to lean back; the LQR's position reference moves back by as much) while
+# each hand's equilibrium stays where it was on the floor (`hold_world_targets`), so the
+# hands do not drag along the object.
+SQUEEZE_WAIT = "squeeze_wait"
 # `load_model="observed"`: the mass in the balance model, from the lift on, is the moment the
 # controller's load observer reads beyond its reading when the squeeze began, over g and the
 # hands' level distance ahead of the axle (capped at the given mass if one is given, else
@@ -140,6 +151,7 @@ CARRY_PHASES = ("squeeze", "lift", "hold", "holding", "set_down")
 # As the lift begins the base backs off this far from the pedestal (a twist command): the
 # lift-off throws it forward by a few cm.
 BACK_OFF_M = 0.03
+RETURN_SPEED_M_S = 0.01
 BACK_OFF_SPEED_M_S = 0.03
 # `station_keeping`: from the lift on the axle is driven back to BACK_OFF_M behind where it
 # stood when the lift began, by the wheel odometry (a twist command proportional to the
@@ -309,6 +321,20 @@ class _TiltedSoftware(_Software):
             self._frame_mode = "freeze"
         else:
             raise ValueError(f"world frame mode must be follow or freeze, got {mode!r}")
+
+    def hold_world_targets(self, targets_world: dict) -> str | None:
+        """Each arm's equilibrium target at a floor-fixed point (odometry's level frame)
+        [m], put into the base frame as it is now: the hands stay put while the base rolls
+        under them. An error message, or None."""
+        from ubot5_driver.arm_compliance import ComplianceError, EndpointTargetError
+
+        for arm, point in targets_world.items():
+            try:
+                self.controllers[arm].set_equilibrium_target(
+                    self._reachable(arm, self.base_from_world(point)))
+            except (ComplianceError, EndpointTargetError) as exc:
+                return f"{arm} arm: {exc}"
+        return None
 
     def mark_odometry(self) -> None:
         self.odometry.mark()
@@ -572,6 +598,8 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                            settings.approach_half_width_m))
 
         station = [None]  # the odometry x the axle is kept at from the lift on [m]
+        held_world = {}  # waiting to squeeze: each hand's equilibrium, floor-fixed [m]
+        return_drive = [None]  # waiting to squeeze: (until [s], twist [m/s]) back to the start
         moment_reference = 0.0  # the load observer's moment when the squeeze began [N m]
 
         def period() -> bool:
@@ -581,6 +609,9 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                     STATION_GAIN_1_S * error, -STATION_SPEED_M_S, STATION_SPEED_M_S)), 0.0)
             elif back_off_until[0] is not None and sim.time_s < back_off_until[0]:
                 robot.controller.command_twist(-BACK_OFF_SPEED_M_S, 0.0)
+            elif return_drive[0] is not None:
+                until, speed = return_drive[0]
+                robot.controller.command_twist(speed if sim.time_s < until else 0.0, 0.0)
             if place is not None and place.drive is not None:
                 robot.controller.command_twist(place.drive_speed(sim.time_s), 0.0)
             out = robot.period()
@@ -698,10 +729,23 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                     if place.stage == "release" and machine.phase in ("squeeze", "retract"):
                         phase = machine.phase  # cancelled: no squeeze or retract tuning
             if out is not None and cycle % MACHINE_EVERY == 0:
-                if machine.phase != phase:
-                    phase = machine.phase
+                # While the machine waits to squeeze (`squeeze_delay_s`) the robot keeps its
+                # probing configuration: the position hold rolls it back to where it stood.
+                current = SQUEEZE_WAIT if machine.waiting_to_squeeze else machine.phase
+                if current != phase:
+                    phase = current
                     if phase == "squeeze":
                         moment_reference = robot.last.load_moment_nm
+                    if phase == SQUEEZE_WAIT:  # back to where the grasp began, by odometry
+                        behind = -software.odometry.pose()[0]
+                        return_drive[0] = (sim.time_s + abs(behind) / RETURN_SPEED_M_S,
+                                           float(np.copysign(RETURN_SPEED_M_S, behind)))
+                        held_world.update({arm: software.world_from_base(
+                            software.commands[arm].equilibrium_m) for arm in ARMS})
+                    elif phase == "squeeze" and held_world:
+                        return_drive[0] = None
+                        controller.command_twist(0.0, 0.0)
+                        held_world.clear()
                     if phase == "lift" and station_keeping:
                         station[0] = software.odometry.pose()[0] - BACK_OFF_M
                     elif phase == "lift" and back_off:
@@ -724,6 +768,8 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                     elif level_frame and (phase in LEVEL_PHASES) != software.level_active:
                         software.level_frame(phase in LEVEL_PHASES)
                 error = software.carry_out(sim.time_s, out.orders)
+                if error is None and held_world and phase == SQUEEZE_WAIT:
+                    error = software.hold_world_targets(held_world)
                 if error is not None:
                     machine.cancel(REASON_LIMITS, error)
                 if out.phase_changed:

@@ -39,6 +39,7 @@ grasp:
     retract_speed_m_s: 0.08
     retract_tolerance_m: 0.015
     max_replan_shift_m: 0.12
+    squeeze_delay_s: 0.0         # hands held this long before the squeeze [s]
     squeeze_force_n: 18.0
     squeeze_speed_m_s: 0.06
     max_squeeze_travel_m: 0.15

@@ -377,6 +377,30 @@ def test_a_slow_take_up_until_the_object_leaves_its_support_then_the_lift_speed(
     assert rates[0.0][0] == pytest.approx(0.05, rel=0.05)
 
 
+def test_a_squeeze_delay_holds_the_hands_where_the_probe_left_them_then_squeezes():
+    """squeeze_delay_s: from the squeeze phase's start the equilibria stay put (no squeeze
+    glide) for the delay, then the squeeze runs as without it, to a held object."""
+    plant = FakeArms(np.array([0.26, 0.0]), rho=0.14)
+    machine = GraspMachine(GraspSettings(hold_s=0.5, squeeze_delay_s=1.5))
+    machine.start(GraspGoal(object_center_m=np.array([0.26, 0.0, 0.44])), 0.0)
+    waiting = []  # (t, left equilibrium) while the machine waits to squeeze
+    squeezing = []
+
+    def on_step(t, out):
+        if machine.phase == "squeeze":
+            row = (t, plant.arms["left"]["e"].copy())
+            (waiting if machine.waiting_to_squeeze else squeezing).append(row)
+
+    _, outputs = run(machine, plant, 200.0, on_step=on_step)
+    assert outputs[-1].outcome is not None and outputs[-1].outcome.success
+    assert waiting and squeezing
+    assert waiting[-1][0] - waiting[0][0] == pytest.approx(1.5, abs=2 * DT)
+    moved = max(np.linalg.norm(e - waiting[0][1]) for _, e in waiting)
+    assert moved < 1e-9  # held
+    assert np.linalg.norm(squeezing[-1][1] - waiting[-1][1]) > 0.01  # then squeezed in
+    assert not machine.waiting_to_squeeze
+
+
 def test_two_pushes_per_probe_record_the_positions_after_the_first_and_second():
     """push_count 2 (an option of the node's YAML): one stick-slip crossing of the contact per
     probe instead of the thesis's two; the chord between the positions after the 1st and 2nd

@@ -262,6 +262,11 @@ class GraspMachine:
         return self._phase == "holding"
 
     @property
+    def waiting_to_squeeze(self) -> bool:
+        """In the squeeze phase, the hands still holding for `squeeze_delay_s`."""
+        return self._phase == "squeeze" and not self._squeeze_dir
+
+    @property
     def outcome(self) -> GraspOutcome | None:
         return self._outcome
 
@@ -367,6 +372,7 @@ class GraspMachine:
         self._probe: dict[str, _ProbeArm] = {}
         self._glides: dict[str, _Glide] = {}
         self._squeeze_dir: dict[str, np.ndarray] = {}
+        self._squeeze_begin_s = 0.0
         self._compression0: dict[str, float] = {}
         self._lift_z0 = None
         self._lift_eq_rise = 0.0
@@ -842,6 +848,15 @@ class GraspMachine:
 
     # -- squeeze, lift, hold -----------------------------------------------------------------
     def _enter_squeeze(self, t_s: float) -> None:
+        self._squeeze_dir = {}
+        self._squeeze_begin_s = t_s + self.settings.squeeze_delay_s
+        if self.settings.squeeze_delay_s > 0.0:
+            for arm in ARMS:  # hold where the last probe left them
+                self._order(arm).equilibrium_target_m = self._sense[arm].equilibrium_m.copy()
+        else:
+            self._begin_squeeze(t_s)
+
+    def _begin_squeeze(self, t_s: float) -> None:
         s = self.settings
         left, right = self._sense["left"].endpoint_m, self._sense["right"].endpoint_m
         inward = horizontal_unit(right - left, "left to right")
@@ -861,6 +876,10 @@ class GraspMachine:
 
     def _run_squeeze(self, t_s: float, sense) -> None:
         s = self.settings
+        if not self._squeeze_dir:
+            if t_s < self._squeeze_begin_s:
+                return
+            self._begin_squeeze(t_s)
         for arm in ARMS:
             if self._squeeze_stop[arm] is None:
                 if self._squeeze_push_n(arm, sense) >= self._squeeze_force:

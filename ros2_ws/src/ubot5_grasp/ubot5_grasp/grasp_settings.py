@@ -70,7 +70,11 @@ class GraspSettings:
     # A step that would start the next probe farther than this from the last contact means
     # the contact estimates do not describe a convex object: "limits reached".
     max_replan_shift_m: float = 0.12
-    # Squeeze, lift, hold.
+    # Squeeze, lift, hold. `squeeze_delay_s`: once the probes are good enough the hands hold
+    # where they are this long before the squeeze begins (0: at once; a balancing robot
+    # rolls back to where it stood meanwhile: its probing drift is what the lift's forward
+    # roll adds to).
+    squeeze_delay_s: float = 0.0
     squeeze_force_n: float = 18.0
     squeeze_speed_m_s: float = 0.06
     max_squeeze_travel_m: float = 0.15
@@ -105,7 +109,7 @@ class GraspSettings:
                         "push_force_n", "push_hold_s", "push_settle_s", "sphere_radius_m",
                         "push_preload_m",
                         "max_extra_lift_m", "hold_s", "grasp_height_fraction",
-                        "lift_takeup_speed_m_s", "liftoff_rise_m")
+                        "lift_takeup_speed_m_s", "liftoff_rise_m", "squeeze_delay_s")
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name in positive + non_negative:
@@ -196,6 +200,8 @@ DESCRIPTIONS = {
     "lift_takeup_speed_m_s": ("equilibrium speed while lifting until the hands rose "
                               "liftoff_rise_m (0: lift_speed_m_s) [m/s]", 0.0, 0.5),
     "liftoff_rise_m": ("hands risen this much: the object left its support [m]", 0.0, 0.1),
+    "squeeze_delay_s": ("the hands hold where the last probe left them this long before the "
+                        "squeeze [s]", 0.0, 30.0),
     "max_extra_lift_m": ("equilibria may rise this much beyond the lift height [m]", 0.0, 0.3),
     "hold_s": ("hold the object up this long before reporting success [s]", 0.0, 600.0),
     "lost_compression_fraction": ("object lost when an arm's squeeze deflection falls below "
