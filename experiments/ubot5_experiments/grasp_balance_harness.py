@@ -326,14 +326,10 @@ class _TiltedSoftware(_Software):
         """Each arm's equilibrium target at a floor-fixed point (odometry's level frame)
         [m], put into the base frame as it is now: the hands stay put while the base rolls
         under them. An error message, or None."""
-        from ubot5_driver.arm_compliance import ComplianceError, EndpointTargetError
-
         for arm, point in targets_world.items():
-            try:
-                self.controllers[arm].set_equilibrium_target(
-                    self._reachable(arm, self.base_from_world(point)))
-            except (ComplianceError, EndpointTargetError) as exc:
-                return f"{arm} arm: {exc}"
+            error = self._set_equilibrium(arm, self.base_from_world(point))
+            if error is not None:
+                return error
         return None
 
     def mark_odometry(self) -> None:
@@ -403,10 +399,19 @@ class _TiltedSoftware(_Software):
         self.reach_clamps += int(moved)
         return point
 
+    def _set_equilibrium(self, arm: str, point_base_m: np.ndarray) -> str | None:
+        """The arm's equilibrium target straight to its controller (reach-limited); an error
+        message, or None."""
+        from ubot5_driver.arm_compliance import ComplianceError, EndpointTargetError
+
+        try:
+            self.controllers[arm].set_equilibrium_target(self._reachable(arm, point_base_m))
+        except (ComplianceError, EndpointTargetError) as exc:
+            return f"{arm} arm: {exc}"
+        return None
+
     def carry_out(self, t_s: float, orders: dict) -> str | None:
         import dataclasses
-
-        from ubot5_driver.arm_compliance import ComplianceError, EndpointTargetError
 
         frame = self._base_to_machine()
         m, t = (np.eye(3), np.zeros(3)) if frame is None else frame
@@ -435,11 +440,9 @@ class _TiltedSoftware(_Software):
                 continue
             if self.commands.get(arm) is None or self.commands[arm].mode != "compliant":
                 continue
-            try:
-                self.controllers[arm].set_equilibrium_target(
-                    self._reachable(arm, m.T @ (target - t)))
-            except (ComplianceError, EndpointTargetError) as exc:
-                return f"{arm} arm: {exc}"
+            resent = self._set_equilibrium(arm, m.T @ (target - t))
+            if resent is not None:
+                return resent
         return error
 
     def rotation_stabilized(self) -> np.ndarray:
@@ -730,7 +733,7 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                         phase = machine.phase  # cancelled: no squeeze or retract tuning
             if out is not None and cycle % MACHINE_EVERY == 0:
                 # While the machine waits to squeeze (`squeeze_delay_s`) the robot keeps its
-                # probing configuration: the position hold rolls it back to where it stood.
+                # probing configuration and drives back to where the grasp began.
                 current = SQUEEZE_WAIT if machine.waiting_to_squeeze else machine.phase
                 if current != phase:
                     phase = current
