@@ -80,3 +80,45 @@ def test_trial_ids_are_parsed_sorted_and_refused_when_malformed():
     for bad in ("2,x", "-1"):
         with pytest.raises(SystemExit):
             _extra_args(["--balance", "--trial-ids", bad])
+
+
+def test_the_lift_tuning_is_the_carry_tuning_with_the_speed_weighted():
+    from ubot5_experiments.grasp_balance_harness import (
+        LIFT_SPEED_TOLERANCE_M_S,
+        carry_config,
+        lift_config,
+    )
+
+    carry, lift = carry_config(0.1), lift_config(0.1)
+    assert lift.speed_tolerance_m_s == LIFT_SPEED_TOLERANCE_M_S < carry.speed_tolerance_m_s
+    assert lift.position_tolerance_m == carry.position_tolerance_m == 0.1
+    assert lift.pitch_tolerance_rad == carry.pitch_tolerance_rad
+    assert lift_config(None, 0.05).speed_tolerance_m_s == 0.05
+    for bad in (0.0, -0.02, math.nan):
+        with pytest.raises(ValueError, match="lift speed tolerance"):
+            lift_config(0.1, bad)
+
+
+def test_negative_lift_and_hold_tolerances_are_refused_and_zero_turns_them_off():
+    from ubot5_experiments.grasp import _extra_args
+
+    off = _extra_args(["--balance", "--lift-speed-tolerance-m-s", "0"])
+    assert off.lift_speed_tolerance_m_s == 0
+    assert _extra_args(["--balance", "--hold-yaw-tolerance-rad", "0"]).hold_yaw_tolerance_rad == 0
+    for option in ("--lift-speed-tolerance-m-s", "--hold-yaw-tolerance-rad"):
+        for bad in ("-0.01", "nan"):
+            with pytest.raises(SystemExit):
+                _extra_args(["--balance", option, bad])
+
+
+def test_the_position_hold_holds_the_heading_too():
+    from ubot5_driver.balance_controller import BalanceConfig
+    from ubot5_experiments.grasp_balance_harness import HOLD_YAW_TOLERANCE_RAD, hold_config
+
+    hold, driving = hold_config(), BalanceConfig()
+    assert hold.yaw_tolerance_rad == HOLD_YAW_TOLERANCE_RAD < driving.yaw_tolerance_rad
+    assert hold.position_tolerance_m < driving.position_tolerance_m
+    assert hold_config(0.2).yaw_tolerance_rad == 0.2
+    for bad in (0.0, -0.1, math.nan):
+        with pytest.raises(ValueError, match="hold yaw tolerance"):
+            hold_config(bad)

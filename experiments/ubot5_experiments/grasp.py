@@ -15,7 +15,10 @@ robot propped up by the pedestal is not balancing: no success). `--load-model
 given|payload|feedforward|off`: how the held load enters the balance controller (default
 given: the standard bucket's mass, ramped in from the lift's start, a point mass at the
 hands; payload: the springs' estimate of it; see `grasp_balance_harness`);
-`--carry-tolerance-m` (0.1): the LQR's position tolerance from the squeeze on.
+`--carry-tolerance-m` (0.1): the LQR's position tolerance from the squeeze on;
+`--hold-yaw-tolerance-rad` (0.02; 0: the driving tuning's 0.2): its yaw tolerance while the
+robot holds its place to probe; `--lift-speed-tolerance-m-s` (0.02; 0: the carry tuning's
+0.3): its speed tolerance in the lift and the hold.
 `--clearance-m`: where the balancing robot stands, its torso's front to the pedestal with the
 bucket where the goal says (default 0.07 m; the stand's geometry leaves 0.03 m), and it grasps
 from there; `--placement` makes it place itself first (`--target-ahead-m`: where the object's
@@ -73,12 +76,16 @@ class _Task:
     target_ahead_m: float | None = None
     carry_tolerance_m: float | None = None
     null_hold_nm_per_rad: float = 0.0
+    lift_speed_tolerance_m_s: float | None = None
+    hold_yaw_tolerance_rad: float | None = None
     grasp_settings: tuple = ()  # (field, value) pairs replacing balance_settings()'s
 
 
 def _extra_args(extra):
     from ubot5_experiments.grasp_balance_harness import (
         BALANCE_RESIDUAL_THRESHOLD,
+        HOLD_YAW_TOLERANCE_RAD,
+        LIFT_SPEED_TOLERANCE_M_S,
         LOAD_MODELS,
         NULL_SPACE_HOLD_NM_PER_RAD,
     )
@@ -94,6 +101,13 @@ def _extra_args(extra):
     parser.add_argument("--carry-tolerance-m", type=float, default=0.1,
                         help="balancing: LQR position tolerance from the squeeze on [m] "
                              "(the driving tuning's: 0.3)")
+    parser.add_argument("--lift-speed-tolerance-m-s", type=float,
+                        default=LIFT_SPEED_TOLERANCE_M_S,
+                        help="balancing: LQR speed tolerance in the lift and the hold [m/s] "
+                             "(0: the carry tuning's 0.3 there too)")
+    parser.add_argument("--hold-yaw-tolerance-rad", type=float, default=HOLD_YAW_TOLERANCE_RAD,
+                        help="balancing: LQR yaw tolerance while the robot holds its place to "
+                             "probe [rad] (0: the driving tuning's 0.2)")
     parser.add_argument("--null-hold-nm-per-rad", type=float, default=NULL_SPACE_HOLD_NM_PER_RAD,
                         help="balancing: from the squeeze on, each arm's null space (the "
                              "elbow's swing) held by a joint spring of this stiffness toward "
@@ -123,6 +137,11 @@ def _extra_args(extra):
     args, unknown = parser.parse_known_args(list(extra))
     if unknown:
         raise SystemExit(f"grasp: unknown options {unknown}")
+    for option in ("lift_speed_tolerance_m_s", "hold_yaw_tolerance_rad"):
+        value = getattr(args, option)
+        if not (math.isfinite(value) and value >= 0.0):
+            raise SystemExit(f"grasp: --{option.replace('_', '-')} must be >= 0 (0: off), got "
+                             f"{value!r}")
     try:
         args.trial_ids = sorted({int(k) for k in args.trial_ids.split(",") if k.strip()})
     except ValueError:
@@ -243,6 +262,8 @@ def _run_task(task: _Task):
                                                given_mass_kg=STANDARD_BUCKET["mass_kg"],
                                                carry_position_tolerance_m=task.carry_tolerance_m,
                                                null_space_hold_nm_per_rad=task.null_hold_nm_per_rad,
+                                               lift_speed_tolerance_m_s=task.lift_speed_tolerance_m_s,
+                                               hold_yaw_tolerance_rad=task.hold_yaw_tolerance_rad,
                                                pedestal_clearance_m=clearance,
                                                placement=placement)
     log = run_trial(task.seed, task.spec, grasp_settings(), compliance_config(), gains,
@@ -274,6 +295,10 @@ def _gains_path(options: ExperimentOptions, progress: Progress) -> str | None:
     return str(cached)
 
 
+def _tolerance(value: float | None, unit: str) -> str:
+    return f"{value:g} {unit}" if value else "off"
+
+
 def _median(values) -> float:
     values = [v for v in values if v is not None and math.isfinite(v)]
     return float(np.median(values)) if values else float("nan")
@@ -297,7 +322,9 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         return _run_balancing(options, progress, specs, gains_path, extra.load_model,
                               extra.clearance_m, extra.placement, extra.target_ahead_m,
                               extra.carry_tolerance_m, extra.null_hold_nm_per_rad,
-                              extra.grasp_setting, extra.trial_ids)
+                              extra.grasp_setting, extra.trial_ids,
+                              extra.lift_speed_tolerance_m_s or None,
+                              extra.hold_yaw_tolerance_rad or None)
     progress.log(f"{trials} trials on robot seed {options.seed}, {options.jobs} job(s); gains "
                  f"{gains_path or 'nominal'}")
     tasks = [_Task(options.seed, i, spec, gains_path) for i, spec in enumerate(specs)]
@@ -399,7 +426,8 @@ PLACEMENT_DRIVE_M = 0.005  # a self-placement that moved the robot more than thi
 
 def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m=None,
                    placement=False, target_ahead_m=None, carry_tolerance_m=None,
-                   null_hold_nm_per_rad=0.0, grasp_overrides=None, trial_ids=()):
+                   null_hold_nm_per_rad=0.0, grasp_overrides=None, trial_ids=(),
+                   lift_speed_tolerance_m_s=None, hold_yaw_tolerance_rad=None):
     """The standard bucket at the drawn offsets, grasped while balancing (the trials
     `trial_ids` of those drawn, default all)."""
     from ubot5_experiments.grasp_balance_harness import PEDESTAL_CLEARANCE_M
@@ -414,9 +442,12 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
     progress.log(f"{trials} trials balancing ({'all' if not trial_ids else indices}), "
                  f"robot seed {options.seed}, load model "
                  f"{load_model}, torso {100 * clearance_m:.1f} cm from the pedestal, "
+                 f"hold yaw tolerance {_tolerance(hold_yaw_tolerance_rad, 'rad')}, lift speed "
+                 f"tolerance {_tolerance(lift_speed_tolerance_m_s, 'm/s')}, "
                  f"{options.jobs} job(s)")
     tasks = [_Task(options.seed, i, spec, gains_path, True, load_model, clearance_m,
                    placement, target_ahead_m, carry_tolerance_m, null_hold_nm_per_rad,
+                   lift_speed_tolerance_m_s, hold_yaw_tolerance_rad,
                    tuple(sorted((grasp_overrides or {}).items())))
              for i, spec in enumerate(specs) if i in indices]
     by_trial = {}
@@ -483,6 +514,8 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
         "successes_ignoring_pedestal_contact": sum(s["held_ignoring_pedestal"] for s in scores),
         "load_model": load_model,
         "carry_position_tolerance_m": carry_tolerance_m,
+        "lift_speed_tolerance_m_s": lift_speed_tolerance_m_s,
+        "hold_yaw_tolerance_rad": hold_yaw_tolerance_rad,
         "null_hold_nm_per_rad": null_hold_nm_per_rad,
         "residual_threshold": (grasp_overrides or {}).get("residual_threshold"),
         "grasp_setting_overrides": grasp_overrides or {},

@@ -13,8 +13,10 @@ What the robot's software does in addition to the stand-mode grasp, from its own
   removed) gives gravity in base axes to the force estimator and the compliance controllers
   (`gravity_from_tilt`), and the goal's object centre (given level, as an operator would)
   in the tilting base frame;
-- the balance controller holds its position (no twist commanded: its LQR and integral keep
-  the axle at its reference while the probes push);
+- the balance controller holds its position and heading (no twist commanded: its LQR and
+  integral keep the axle at its reference while the probes push; `hold_config`, whose yaw
+  tolerance `hold_yaw_tolerance_rad` keeps a probe pressing on the object's side from turning
+  the base);
 - `load_model="payload"` (default): from the start of the lift on, the weight the hands
   took up since (the compliance springs' vertical forces, gravity-aligned; ubot5_driver
   `PayloadEstimator`, low-passed at 0.3 s) is a point mass at the hands in the balance
@@ -31,6 +33,9 @@ What the robot's software does in addition to the stand-mode grasp, from its own
   position loop saturated the wheels at lift-off and went unstable;
 - `back_off`: as the lift begins the base backs off `BACK_OFF_M` (a twist command), away
   from the pedestal;
+- `lift_speed_tolerance_m_s`: in the lift and the hold the carry tuning's speed weight is
+  tightened (`lift_config`): the base is to stand while the weight comes on, so it leans
+  back under it with less forward roll toward the pedestal;
 - with `GraspSettings.squeeze_delay_s` > 0 (measured, not the default): before the squeeze
   the robot rolls back by the wheel odometry to where the grasp began, the hands held where
   they are on the floor (`SQUEEZE_WAIT`): the probing drift is what the lift's forward roll
@@ -221,17 +226,47 @@ def carry_config(position_tolerance_m: float | None = None):
 LOAD_TIME_CONSTANT_S = 1.0
 
 
-def hold_config():
+def lift_config(position_tolerance_m: float | None = None,
+                speed_tolerance_m_s: float | None = None):
+    """The balance controller's tuning in the lift and the hold: the carry tuning
+    (`carry_config`) with the LQR's speed tolerance tightened from 0.3 m/s to
+    `speed_tolerance_m_s` [m/s] (default `LIFT_SPEED_TOLERANCE_M_S`): the weight arrives as a
+    step (the arms' joint friction hands it over within ~0.1 s of the lift's start) and the
+    body must lean back under it; with the speed weighted the lean comes with less forward
+    roll of the axle."""
+    import dataclasses
+
+    speed = LIFT_SPEED_TOLERANCE_M_S if speed_tolerance_m_s is None else speed_tolerance_m_s
+    if not (np.isfinite(speed) and speed > 0.0):
+        raise ValueError(f"lift speed tolerance must be > 0 m/s, got {speed!r}")
+    return dataclasses.replace(carry_config(position_tolerance_m), speed_tolerance_m_s=speed)
+
+
+def hold_config(yaw_tolerance_rad: float | None = None):
     """The balance controller holding its position for a grasp: the LQR's position and
-    position-integral tolerances tightened from 0.3 m / 0.3 m s (driving) to a few cm."""
+    position-integral tolerances tightened from 0.3 m / 0.3 m s (driving) to a few cm, and its
+    yaw tolerance from 0.2 rad to `yaw_tolerance_rad` (default `HOLD_YAW_TOLERANCE_RAD`): a
+    probe pressing on the object's side is a yaw torque on the base, and a base turning under
+    it carries the pressed end-effector on in the base frame, so the probe never sees it
+    stop."""
     from ubot5_driver.balance_controller import BalanceConfig
 
+    yaw = HOLD_YAW_TOLERANCE_RAD if yaw_tolerance_rad is None else yaw_tolerance_rad
+    if not (np.isfinite(yaw) and yaw > 0.0):
+        raise ValueError(f"hold yaw tolerance must be > 0 rad, got {yaw!r}")
     return BalanceConfig(position_tolerance_m=HOLD_POSITION_TOLERANCE_M,
-                         position_integral_tolerance_m_s=HOLD_INTEGRAL_TOLERANCE_M_S)
+                         position_integral_tolerance_m_s=HOLD_INTEGRAL_TOLERANCE_M_S,
+                         yaw_tolerance_rad=yaw)
 
 
 HOLD_POSITION_TOLERANCE_M = 0.03
 HOLD_INTEGRAL_TOLERANCE_M_S = 0.03
+# The LQR's yaw tolerance while the robot holds its place for a grasp [rad] (driving: 0.2).
+HOLD_YAW_TOLERANCE_RAD = 0.02
+# The LQR's speed tolerance in the lift and the hold [m/s] (`lift_config`; driving: 0.3 m/s):
+# robot seed 1's lift rolled 1.1-5.0 cm forward (2.0-6.1 cm on 14 trials without; README).
+LIFT_SPEED_TOLERANCE_M_S = 0.02
+LIFT_TUNED_PHASES = ("lift", "hold")
 
 
 @dataclass
@@ -532,12 +567,17 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                         reach_limit: bool = True, station_keeping: bool = False,
                         given_mass_kg: float | None = None,
                         null_space_hold_nm_per_rad: float = NULL_SPACE_HOLD_NM_PER_RAD,
+                        lift_speed_tolerance_m_s: float | None = LIFT_SPEED_TOLERANCE_M_S,
+                        hold_yaw_tolerance_rad: float | None = HOLD_YAW_TOLERANCE_RAD,
                         progress=None) -> BalanceTrialLog:
     """One grasp of one bucket by the balancing robot `seed`; the log keeps truth apart.
     `settings`: the grasp machine's (default `balance_settings()`); `pedestal_clearance_m`:
     the torso's front to the pedestal with the bucket where the goal says [m]; `placement`:
     ubot5_grasp `PlacementSettings` ("default": the defaults; None: off): probe once, drive
-    to the object by odometry, then grasp (`grasp_placement.Placement`)."""
+    to the object by odometry, then grasp (`grasp_placement.Placement`);
+    `lift_speed_tolerance_m_s`: the LQR's speed tolerance in the lift and the hold
+    (`lift_config`; None: the carry tuning there too); `hold_yaw_tolerance_rad`: the LQR's
+    yaw tolerance while it holds its place (`hold_config`; None: the driving tuning's)."""
     from ubot5_driver.payload_estimator import PayloadEstimator
     from ubot5_grasp.grasp_machine import (
         PROBING_PHASES,
@@ -563,10 +603,16 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
     if not (np.isfinite(null_space_hold_nm_per_rad) and null_space_hold_nm_per_rad >= 0.0):
         raise ValueError(f"null-space hold stiffness must be >= 0 N m/rad, got "
                          f"{null_space_hold_nm_per_rad!r}")
+    from ubot5_driver.balance_controller import BalanceConfig
+
+    position_hold_config = hold_config(hold_yaw_tolerance_rad
+                                       or BalanceConfig().yaw_tolerance_rad)
+    lift_tuning = (None if lift_speed_tolerance_m_s is None or not carry_tuning
+                   else lift_config(carry_position_tolerance_m, lift_speed_tolerance_m_s))
     settings = settings or balance_settings()
     wall0 = time.monotonic()
     ready = load_ready_posture()
-    robot = BalancingRobot(seed, config=hold_config() if position_hold else None,
+    robot = BalancingRobot(seed, config=position_hold_config if position_hold else None,
                            initial_positions_rad=ready)
     sim = robot.sim
     log = BalanceTrialLog(spec=spec, records=[], outcome=None)
@@ -761,10 +807,12 @@ def run_balancing_trial(seed: int, spec: BucketSpec, settings=None, compliance_c
                             arm_controller.hold_null_posture(
                                 null_space_hold_nm_per_rad if phase in CARRY_PHASES
                                 else None)
-                    if carry_tuning and phase in CARRY_PHASES:
+                    if lift_tuning is not None and phase in LIFT_TUNED_PHASES:
+                        controller.retune(lift_tuning)
+                    elif carry_tuning and phase in CARRY_PHASES:
                         controller.retune(carry_config(carry_position_tolerance_m))
                     elif position_hold and phase not in CARRY_PHASES:
-                        controller.retune(hold_config())
+                        controller.retune(position_hold_config)
                     if world_frame:
                         if phase in LEVEL_PHASES and phase == "squeeze":
                             software.world_frame("freeze")
