@@ -70,6 +70,17 @@ def _wait_sim(probe, seconds: float, wall_timeout_s: float = 60.0) -> None:
         time.sleep(0.05)
 
 
+def _send_once_ready(side, goal, timeout_s: float):
+    """The goal sent until accepted or `timeout_s` [s] has passed: a grasp server just started
+    rejects goals (and logs why) until it has found the compliance controller's services."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        handle = side.wait(side.client.send_goal_async(goal), 20.0, "goal")
+        if handle.accepted or time.monotonic() > deadline:
+            return handle
+        side.spin_for(0.5)
+
+
 def _goal() -> Grasp.Goal:
     goal = Grasp.Goal(use_object_center=True, object_height_m=0.25)
     goal.object_center = Point(x=BUCKET_CENTER_BASE[0], y=BUCKET_CENTER_BASE[1],
@@ -197,8 +208,8 @@ def test_a_second_goal_preempts_the_running_one_under_the_preempt_policy(bucket,
     feedback = []
     try:
         assert side.client.wait_for_server(timeout_sec=30.0), stack[index].output()[-2000:]
-        first = side.wait(side.client.send_goal_async(_goal()), 20.0, "first goal")
-        assert first.accepted
+        first = _send_once_ready(side, _goal(), 30.0)
+        assert first.accepted, stack[index].output()[-2000:]
         side.spin_for(3.0)  # the first goal is running
         second = side.wait(side.client.send_goal_async(
             _goal(), feedback_callback=feedback.append), 20.0, "second goal")
