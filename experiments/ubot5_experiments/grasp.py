@@ -445,10 +445,13 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
                  f"hold yaw tolerance {_tolerance(hold_yaw_tolerance_rad, 'rad')}, lift speed "
                  f"tolerance {_tolerance(lift_speed_tolerance_m_s, 'm/s')}, "
                  f"{options.jobs} job(s)")
-    tasks = [_Task(options.seed, i, spec, gains_path, True, load_model, clearance_m,
-                   placement, target_ahead_m, carry_tolerance_m, null_hold_nm_per_rad,
-                   lift_speed_tolerance_m_s, hold_yaw_tolerance_rad,
-                   tuple(sorted((grasp_overrides or {}).items())))
+    tasks = [_Task(options.seed, i, spec, gains_path, balance=True, load_model=load_model,
+                   pedestal_clearance_m=clearance_m, placement=placement,
+                   target_ahead_m=target_ahead_m, carry_tolerance_m=carry_tolerance_m,
+                   null_hold_nm_per_rad=null_hold_nm_per_rad,
+                   lift_speed_tolerance_m_s=lift_speed_tolerance_m_s,
+                   hold_yaw_tolerance_rad=hold_yaw_tolerance_rad,
+                   grasp_settings=tuple(sorted((grasp_overrides or {}).items())))
              for i, spec in enumerate(specs) if i in indices]
     by_trial = {}
     context = multiprocessing.get_context("spawn")

@@ -84,6 +84,7 @@ probe is also given in the true base frame for the normal errors.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -234,8 +235,6 @@ def lift_config(position_tolerance_m: float | None = None,
     step (the arms' joint friction hands it over within ~0.1 s of the lift's start) and the
     body must lean back under it; with the speed weighted the lean comes with less forward
     roll of the axle."""
-    import dataclasses
-
     speed = LIFT_SPEED_TOLERANCE_M_S if speed_tolerance_m_s is None else speed_tolerance_m_s
     if not (np.isfinite(speed) and speed > 0.0):
         raise ValueError(f"lift speed tolerance must be > 0 m/s, got {speed!r}")
@@ -286,8 +285,6 @@ def balance_settings(settings=None, residual_threshold: float = BALANCE_RESIDUAL
     """The grasp machine's settings for the balancing robot: the stand's, squeezing at a
     larger wrench residual (`BALANCE_RESIDUAL_THRESHOLD`) and harder, taking the weight up
     slower and lifting higher (see the constants)."""
-    import dataclasses
-
     from ubot5_grasp.grasp_settings import GraspSettings
 
     return dataclasses.replace(settings or GraspSettings(), lift_speed_m_s=BALANCE_LIFT_SPEED_M_S,
@@ -410,8 +407,6 @@ class _TiltedSoftware(_Software):
         return rz.T @ (np.asarray(point_world_m, float) - t)
 
     def sense(self) -> dict:
-        import dataclasses
-
         sensed = super().sense()
         frame = self._base_to_machine()
         if frame is None:
@@ -446,8 +441,6 @@ class _TiltedSoftware(_Software):
         return None
 
     def carry_out(self, t_s: float, orders: dict) -> str | None:
-        import dataclasses
-
         frame = self._base_to_machine()
         m, t = (np.eye(3), np.zeros(3)) if frame is None else frame
         rotated = {}
