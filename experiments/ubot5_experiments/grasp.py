@@ -20,7 +20,7 @@ hands; payload: the springs' estimate of it; see `grasp_balance_harness`);
 robot holds its place to probe; `--lift-speed-tolerance-m-s` (0.02; 0: the carry tuning's
 0.3): its speed tolerance in the lift and the hold.
 `--clearance-m`: where the balancing robot stands, its torso's front to the pedestal with the
-bucket where the goal says (default 0.07 m; the stand's geometry leaves 0.03 m), and it grasps
+bucket where the goal says (default 0.08 m; the stand's geometry leaves 0.03 m), and it grasps
 from there; `--placement` makes it place itself first (`--target-ahead-m`: where the object's
 centre should end up, level, ahead of the axle; see `grasp_placement`; off by default: it
 measured more falls and pedestal contacts than none, see the README). Pass

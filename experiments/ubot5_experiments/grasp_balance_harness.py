@@ -3,10 +3,11 @@ on a pedestal, the balance controller core (`BalancingRobot`, IMU and encoders i
 currents out), both arms' compliance controller cores, the force estimator core and the grasp
 state machine, as in `grasp_harness` (the stand-mode trial, whose classes this reuses).
 
-Geometry (`pedestal_clearance_m`, default `PEDESTAL_CLEARANCE_M` = 7 cm): a balancing robot
-chooses where it stands. It stands with its torso's front 7 cm from the bucket's pedestal
+Geometry (`pedestal_clearance_m`, default `PEDESTAL_CLEARANCE_M` = 8 cm): a balancing robot
+chooses where it stands. It stands with its torso's front 8 cm from the bucket's pedestal
 when the bucket is where the goal says (the drawn offsets move it up to 3 cm either way);
-the stand experiment's geometry leaves 3 cm, less than the base's drift while probing.
+the stand experiment's geometry leaves 3 cm, less than the base's drift while probing and
+its forward roll in the lift.
 
 What the robot's software does in addition to the stand-mode grasp, from its own sensors:
 - the base's tilt from the IMU (ubot5_force `ImuGravity`, wheel-encoder acceleration
@@ -168,10 +169,13 @@ STATION_SPEED_M_S = 0.05
 # Where the balancing robot stands: its torso's front this far from the pedestal [m] when the
 # bucket is where the goal says (the drawn offsets move the true bucket up to 3 cm either
 # way). The stand's geometry leaves 3 cm (`STAND_PEDESTAL_CLEARANCE_M`), less than a
-# balancing robot's drift while probing; the bucket's centre then lies 4 cm farther out,
-# still within the arms' comfortable reach (see the README's grasp-while-balancing part).
+# balancing robot's drift while probing; the bucket's centre then lies 5 cm farther out,
+# within the arms' reach (see the README's grasp-while-balancing part). 8 cm, not 7: the
+# chassis front meets the pedestal when the axle's drift at the lift's forward-roll peak
+# exceeds this plus the bucket's x offset, and with the heading held while probing
+# (`HOLD_YAW_TOLERANCE_RAD`) that peak reached 4.3-7.7 cm on the pedestal trials at 7 cm.
 STAND_PEDESTAL_CLEARANCE_M = BUCKET_GAP_M - BUCKET_PEDESTAL_MARGIN_M
-PEDESTAL_CLEARANCE_M = 0.07
+PEDESTAL_CLEARANCE_M = 0.08
 # While probing, this fraction of the sensed load on the hands (the compliance springs'
 # forces, gravity-aligned; `_TiltedSoftware.load`) is fed forward to the balance controller
 # as a known disturbance (`set_load_feedforward`), low-passed at PROBE_LOAD_TIME_CONSTANT_S:
