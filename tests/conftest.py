@@ -103,6 +103,17 @@ class Probe:
         finally:
             self.node.destroy_client(client)
 
+    def destroy_in_spin_thread(self, entity, timeout_s: float = 5.0) -> None:
+        """Destroy `entity` (an ActionServer made on this probe's node) on the spin thread:
+        destroyed from the test thread it can vanish while the executor puts it into its wait
+        set ("action server pointer is invalid", raised in the spin thread)."""
+        task = self.executor.create_task(entity.destroy)
+        deadline = time.monotonic() + timeout_s
+        while not task.done() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert task.done(), f"{entity!r} not destroyed within {timeout_s} s"
+        task.result()
+
     def publisher(self, msg_type, topic: str, qos=10):
         return self.node.create_publisher(msg_type, topic, qos)
 

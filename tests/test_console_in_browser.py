@@ -341,7 +341,7 @@ def test_grasp_feedback_table(page, probe):
         assert "grasped" in page.inner_text("#grasp-result")
         assert goals[0].use_object_center and goals[0].max_probes == 5
     finally:
-        server.destroy()
+        probe.destroy_in_spin_thread(server)
 
 
 def test_run_makes_the_robot_move(page, probe, planner):

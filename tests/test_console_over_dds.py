@@ -194,7 +194,7 @@ def test_grasp_feedback_rows_and_result(page, probe):
         assert done["rows"][0]["contact_points"] == [[0.3, 0.1, 0.5], [0.3, -0.1, 0.5]]
         assert done["result"]["probes_used"] == 3 and done["result"]["success"]
     finally:
-        server.destroy()
+        probe.destroy_in_spin_thread(server)
 
 
 def test_inconsistent_inputs_show_as_bad(page, probe):
