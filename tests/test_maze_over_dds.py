@@ -6,7 +6,10 @@ same runner as `scripts/demo.sh maze`).
 The maze is small so that the test stays short on two loaded cores: a 3 m x 3 m room with
 one free-standing wall, 0.6 m long, square across the straight line from the start to the
 goal (one bump's ellipse covers it). The robot knows only the room's extent and the goal; it
-has to feel the wall, put it into the grid and go round one of its ends. The simulator runs
+has to feel the wall, put it into the grid and go round one of its ends. It explores at
+EXPLORE_SPEED_M_S, twice the navigator's default: most of the crossing is the arc round the
+inserted ellipse on new ground, and the test is of the node graph, not of the contact force
+(the experiment's metric, scored at the default speed). The simulator runs
 in lockstep with the current commands (the closed current loops over DDS keep up however
 loaded the machine is), publishing at 250 Hz (the in-process experiment's control rate).
 """
@@ -21,6 +24,7 @@ from ubot5_experiments.maze.dds_crossing import CrossingSettings, DdsCrossing, c
 WALL_X = 0.6  # the wall across the room at x = 0.6 m, from y = -WALL_HALF_M to +WALL_HALF_M
 WALL_HALF_M = 0.3
 GOAL = (1.3, 0.0)
+EXPLORE_SPEED_M_S = 0.09  # [m/s]; the navigator's default: 0.045
 
 
 def _one_wall_room():
@@ -39,11 +43,13 @@ def _one_wall_room():
 @pytest.fixture(scope="module")
 def crossing():
     maze = _one_wall_room()
-    # wall_timeout_s guards against a stalled graph: ~390 s on 2 cores with nothing else
-    # running, and a machine with two more busy processes ran out of 480 s 52 s simulated in
+    # wall_timeout_s guards against a stalled graph: ~240 s on 2 cores with nothing else
+    # running (~390 s at the default explore speed), and a machine with two more busy
+    # processes ran out of 480 s 52 s simulated in
     settings = CrossingSettings(real_time_factor=1.0, lockstep_timeout_s=0.05,
                                 publish_rate_hz=250.0, time_limit_s=150.0,
                                 wall_timeout_s=720.0, grid_cells=45,
+                                explore_speed_m_s=EXPLORE_SPEED_M_S,
                                 log_dir=ROOT / "results" / "test_logs" / "maze_over_dds")
     lines = []
     result = DdsCrossing(maze, settings, env=dict(os.environ), progress=lines.append).run()

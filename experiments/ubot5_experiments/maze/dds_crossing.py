@@ -47,6 +47,7 @@ class CrossingSettings:
     wall_timeout_s: float = 1800.0
     grid_cells: int = 75
     cruise_speed_m_s: float | None = None  # None: the navigator's default
+    explore_speed_m_s: float | None = None  # where the way is new; None: the navigator's default
     # the compliance node's equilibrium speed: the navigator's arm sweep peaks at 0.11 m/s
     # (the in-process experiment's TrialSettings.sweep_equilibrium_speed_m_s)
     equilibrium_speed_m_s: float = 0.15
@@ -163,6 +164,8 @@ class DdsCrossing:
                         "-p", f"rearm_contacts:={str(s.rearm_contacts).lower()}"])
         if s.cruise_speed_m_s is not None:
             navigator += ["-p", f"cruise_speed_m_s:={s.cruise_speed_m_s}"]
+        if s.explore_speed_m_s is not None:
+            navigator += ["-p", f"explore_speed_m_s:={s.explore_speed_m_s}"]
         self._start("navigator", navigator)
 
     def _stop_all(self) -> None:
