@@ -162,10 +162,9 @@ class DdsCrossing:
                      + params("ubot5_planner", "navigator_node")
                      + ["-p", "use_sim_time:=true", "-p", "contact_sources:=deflection",
                         "-p", f"rearm_contacts:={str(s.rearm_contacts).lower()}"])
-        if s.cruise_speed_m_s is not None:
-            navigator += ["-p", f"cruise_speed_m_s:={s.cruise_speed_m_s}"]
-        if s.explore_speed_m_s is not None:
-            navigator += ["-p", f"explore_speed_m_s:={s.explore_speed_m_s}"]
+        for name in ("cruise_speed_m_s", "explore_speed_m_s"):  # None: the YAML's
+            if (value := getattr(s, name)) is not None:
+                navigator += ["-p", f"{name}:={value}"]
         self._start("navigator", navigator)
 
     def _stop_all(self) -> None:
