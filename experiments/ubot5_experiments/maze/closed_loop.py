@@ -48,8 +48,11 @@ EPISODE_LOG_MIN_N = 3.0
 # a wall pitches onto it while the axle rolls back: only motion along the heading is progress
 # for the navigator's stall rules and back-up distance. (The balancing base pushes a wall
 # softly, which an arm held by joint static friction carries unsensed: MAZE_COMPLIANCE's
-# yield bias and the re-arm matter there too.)
-BALANCE_NAVIGATOR = {"progress_along_heading": True}
+# yield bias and the re-arm matter there too.) It backs up straight: retracing the path
+# driven turns in place where it turned, and a body that had leant on a wall end swung its
+# rear corner into that wall end and leant on it (maze 17); straight, 19 / 20 arrived, 0 leaning
+# (retracing: 18 / 20, README "The missions while balancing").
+BALANCE_NAVIGATOR = {"progress_along_heading": True, "backup_turn_gain_per_s": 0.0}
 
 
 @dataclass
