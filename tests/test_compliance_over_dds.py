@@ -210,11 +210,13 @@ def _push_with_force_profile(probe, rest):
 
 def test_controller_follows_the_chassis_imu(controller, probe):
     """With `gravity_from_tilt` (the default) the controller takes the IMU, so the arms'
-    gravity torques follow a tilting base (the effect itself: test_compliance_core)."""
+    gravity torques follow a tilting base (the effect itself: test_compliance_core). Its
+    sensor subscriptions belong to its hidden companion node (ubot5_node_support.companion_node).
+    """
     deadline = time.monotonic() + 10.0
     while time.monotonic() < deadline:
         subscribers = probe.node.get_subscriptions_info_by_topic("/imu")
-        if any(s.node_name == "compliance_controller_node" for s in subscribers):
+        if any(s.node_name == "_compliance_controller_node_companion" for s in subscribers):
             return
         time.sleep(0.2)
     pytest.fail("compliance_controller_node does not subscribe to /imu")

@@ -19,6 +19,10 @@ Services    {arm}/set_control_mode (ubot5_interfaces/SetControlMode), rearm_cont
             navigator calls it when it drives on after a bump)
 Actions     {arm}/apply_force_profile (ubot5_interfaces/action/ApplyForceProfile)
 {arm} = left_arm / right_arm.
+
+The subscriptions belong to a hidden companion node, `_compliance_controller_node_companion`,
+spun in a thread of its own (ubot5_node_support.companion_node): the control cycle runs there.
+The services, the actions and the watchdog stay on this node's multi-threaded executor.
 """
 
 from __future__ import annotations
@@ -48,6 +52,7 @@ from ubot5_force.tilt_estimator import TiltEstimatorError
 from ubot5_interfaces.action import ApplyForceProfile
 from ubot5_interfaces.msg import ComplianceState, ContactEvent
 from ubot5_interfaces.srv import SetControlMode
+from ubot5_node_support.companion_node import CompanionNode
 from ubot5_node_support.log_throttle import KeyedThrottle
 from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import ParameterRangeError, declare_described
@@ -134,29 +139,26 @@ class ComplianceControllerNode(Node):
         self._position_pub = self.create_publisher(JointState, "joint_position_commands",
                                                    COMMAND_QOS)
         self._event_pub = self.create_publisher(ContactEvent, "contact_events", EVENT_QOS)
-        # Sensor input and the control cycle in one group; the watchdog and the requests in
-        # others.
-        sensors = MutuallyExclusiveCallbackGroup()
+        # The sensor input, the control cycle it runs and the targets, in a thread of their
+        # own: the force-profile action blocks while it follows them.
+        self._companion = CompanionNode(self)
         self._requests = ReentrantCallbackGroup()
-        self.create_subscription(JointState, "joint_states", self._on_joint_states,
-                                 LATEST_SENSOR_QOS, callback_group=sensors)
-        self.create_subscription(JointState, "motor_currents", self._on_motor_currents,
-                                 LATEST_SENSOR_QOS, callback_group=sensors)
+        self._companion.subscribe(JointState, "joint_states", self._on_joint_states,
+                                LATEST_SENSOR_QOS)
+        self._companion.subscribe(JointState, "motor_currents", self._on_motor_currents,
+                                LATEST_SENSOR_QOS)
         self._imu = ImuGravityInput(p)
         if self._imu.gravity_from_tilt:
-            self.create_subscription(Imu, "imu", self._on_imu, qos_profile_sensor_data,
-                                     callback_group=sensors)
+            self._companion.subscribe(Imu, "imu", self._on_imu, qos_profile_sensor_data)
         for arm in self._arms.values():
             arm.state_pub = self.create_publisher(ComplianceState, f"{arm.ns}/compliance_state",
                                                   10)
-            self.create_subscription(
+            self._companion.subscribe(
                 PointStamped, f"{arm.ns}/equilibrium_target",
-                lambda msg, a=arm: self._on_target(a, msg, "equilibrium"), COMMAND_QOS,
-                callback_group=self._requests)
-            self.create_subscription(
+                lambda msg, a=arm: self._on_target(a, msg, "equilibrium"), COMMAND_QOS)
+            self._companion.subscribe(
                 PointStamped, f"{arm.ns}/endpoint_target",
-                lambda msg, a=arm: self._on_target(a, msg, "endpoint"), COMMAND_QOS,
-                callback_group=self._requests)
+                lambda msg, a=arm: self._on_target(a, msg, "endpoint"), COMMAND_QOS)
             self.create_service(SetControlMode, f"{arm.ns}/set_control_mode",
                                 lambda req, res, a=arm: self._on_set_mode(a, req, res),
                                 callback_group=self._requests)
@@ -169,12 +171,17 @@ class ComplianceControllerNode(Node):
                             callback_group=self._requests)
         self.create_timer(p["watchdog_period_s"], self._on_watchdog,
                           callback_group=MutuallyExclusiveCallbackGroup())
+        self._companion.start()
         self.get_logger().info(
             f"compliance controller up (arms {', '.join(self._arms)}; gravity "
             f"{config.gravity_source}; radial {config.springs.radial_stiffness_n_per_m:g} N/m, "
             f"vertical {config.springs.vertical_stiffness_up_n_per_m:g} / "
             f"{config.springs.vertical_stiffness_down_n_per_m:g} N/m; gains from "
             f"{self._gains_source})")
+
+    def destroy_node(self):
+        self._companion.stop()
+        return super().destroy_node()
 
     # Parameters ------------------------------------------------------------------------------
     def _declare_parameters(self) -> dict:

@@ -10,6 +10,10 @@ Publishes   {arm}_arm/tare_state (ubot5_interfaces/TareState, transient local),
             joint_position_commands (while a stiction routine runs)
 Services    {arm}_arm/tare (std_srvs/Trigger)
 Actions     {arm}_arm/reduce_stiction (ubot5_interfaces/action/ReduceStiction)
+
+The subscriptions belong to a hidden companion node, `_motor_interface_node_companion`, spun in
+a thread of its own (ubot5_node_support.companion_node); the services, the actions and the
+status timer stay on this node's multi-threaded executor.
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ from ubot5_description.actuators import ActuatorTableError, load_actuator_table
 from ubot5_description.joint_torque_gains import GainsFileError, load_configured_gains
 from ubot5_interfaces.action import ReduceStiction
 from ubot5_interfaces.msg import TareState
+from ubot5_node_support.companion_node import CompanionNode
 from ubot5_node_support.log_throttle import KeyedThrottle
 from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import declare_described
@@ -121,15 +126,15 @@ class MotorInterfaceNode(Node):
                                                   COMMAND_QOS)
         self._temp_pub = self.create_publisher(JointState, "motor_temperatures", 10)
         self._limit_pub = self.create_publisher(JointState, "motor_current_limits", 10)
-        sensors = MutuallyExclusiveCallbackGroup()
-        self.create_subscription(JointState, "joint_states", self._on_joint_states,
-                                 qos_profile_sensor_data, callback_group=sensors)
-        self.create_subscription(JointState, "motor_currents", self._on_motor_currents,
-                                 qos_profile_sensor_data, callback_group=sensors)
-        self.create_subscription(JointState, "joint_position_commands", self._on_commands,
-                                 COMMAND_QOS, callback_group=sensors)
-        self.create_subscription(JointState, "joint_current_requests", self._on_current_requests,
-                                 COMMAND_QOS, callback_group=sensors)
+        # The 500 Hz inputs and the command streams, in a thread of their own: the tare and
+        # stiction callbacks below block while they wait for them.
+        self._companion = CompanionNode(self)
+        for topic, callback, qos in (
+                ("joint_states", self._on_joint_states, qos_profile_sensor_data),
+                ("motor_currents", self._on_motor_currents, qos_profile_sensor_data),
+                ("joint_position_commands", self._on_commands, COMMAND_QOS),
+                ("joint_current_requests", self._on_current_requests, COMMAND_QOS)):
+            self._companion.subscribe(JointState, topic, callback, qos)
         for arm in self._arms.values():
             arm.state_pub = self.create_publisher(TareState, f"{arm.name}_arm/tare_state",
                                                   LATCHED_QOS)
@@ -145,9 +150,14 @@ class MotorInterfaceNode(Node):
                          cancel_callback=lambda _goal: CancelResponse.ACCEPT,
                          callback_group=self._group)
         self.create_timer(1.0 / p["status_rate_hz"], self._on_status_timer,
-                          callback_group=sensors)
+                          callback_group=MutuallyExclusiveCallbackGroup())
+        self._companion.start()
         arms = ", ".join(f"{a.name}: {list(a.joints)}" for a in self._arms.values())
         self.get_logger().info(f"motor interface up ({arms}); gains from {self._gains_source}")
+
+    def destroy_node(self):
+        self._companion.stop()
+        return super().destroy_node()
 
     # Parameters ------------------------------------------------------------------------------
     def _declare_parameters(self) -> dict:

@@ -43,7 +43,11 @@ def stamp_s(header) -> float:
 class ArmLink:
     """The grasp node's connection to one arm ("left" or "right")."""
 
-    def __init__(self, node, arm: str, base_frame_id: str, use_force: bool, callback_group):
+    def __init__(self, node, arm: str, base_frame_id: str, use_force: bool, callback_group,
+                 companion):
+        """companion: the node's `CompanionNode`, which takes the two high-rate inputs
+        (compliance state and wrench, 500 Hz each) in a thread of its own; the clients stay
+        on `node` in `callback_group`."""
         self.node = node
         self.arm = arm
         self.base_frame_id = base_frame_id
@@ -57,12 +61,11 @@ class ArmLink:
         self.notes: list[str] = []  # only worth a warning
         self._profile_goal = None  # ClientGoalHandle of the running push
         self._last_target: dict[str, np.ndarray] = {}
-        node.create_subscription(ComplianceState, f"{prefix}/compliance_state", self._on_state,
-                                 qos_profile_sensor_data, callback_group=callback_group)
+        companion.subscribe(ComplianceState, f"{prefix}/compliance_state", self._on_state,
+                            qos_profile_sensor_data)
         if use_force:
-            node.create_subscription(WrenchStamped, f"{prefix}/wrench_filtered",
-                                     self._on_wrench, qos_profile_sensor_data,
-                                     callback_group=callback_group)
+            companion.subscribe(WrenchStamped, f"{prefix}/wrench_filtered", self._on_wrench,
+                                qos_profile_sensor_data)
         self._eq_pub = node.create_publisher(PointStamped, f"{prefix}/equilibrium_target",
                                              COMMAND_QOS)
         self._ep_pub = node.create_publisher(PointStamped, f"{prefix}/endpoint_target",

@@ -19,6 +19,10 @@ the hands from the lift on, ramped in over `payload_ramp_s`, and taken back when
 stops holding (`payload_handoff.PayloadHandoff`). Without the service (a robot in its stand)
 the grasp runs as it would and the node warns once.
 
+The compliance states and wrenches (500 Hz per arm) come in on a hidden companion node,
+`_grasp_node_companion` (ubot5_node_support.companion_node), in a thread of its own; the
+action, the service, the clients and the timer stay on this node's multi-threaded executor.
+
 The node never reads the simulator's truth; it sees the compliance controller's state and
 the force estimator's wrench only.
 """
@@ -41,6 +45,7 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 from ubot5_interfaces.action import Grasp
 from ubot5_interfaces.srv import SetPayload
+from ubot5_node_support.companion_node import CompanionNode
 from ubot5_node_support.log_throttle import KeyedThrottle
 from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import declare_described
@@ -84,8 +89,9 @@ class GraspNode(Node):
         self._lock = threading.Lock()
         self._group = ReentrantCallbackGroup()
         timer_group = MutuallyExclusiveCallbackGroup()
+        self._companion = CompanionNode(self)
         self._links = {arm: ArmLink(self, arm, p["base_frame_id"], p["use_force_normals"],
-                                    self._group) for arm in ARMS}
+                                    self._group, self._companion) for arm in ARMS}
         self._records: list = []  # feedback rows not yet published: (record, phase)
         self._phase_events: list[str] = []
         self._outcome = None
@@ -100,9 +106,14 @@ class GraspNode(Node):
                                                    callback_group=self._group)
                                 if p["payload_service"] else None)
         self.create_timer(1.0 / p["control_rate_hz"], self._on_timer, callback_group=timer_group)
+        self._companion.start()
         self.get_logger().info(
             f"grasp server up: action 'grasp', {p['control_rate_hz']:g} Hz, second goals "
             f"{p['second_goal_policy']}, normals from {settings.normal_source}")
+
+    def destroy_node(self):
+        self._companion.stop()
+        return super().destroy_node()
 
     # -- parameters --------------------------------------------------------------------------
     def _declare_parameters(self) -> tuple[dict, GraspSettings]:

@@ -1,7 +1,6 @@
 import gc
 
 import pytest
-import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from ubot5_node_support.executors import (
     EventsExecutor,
@@ -9,14 +8,6 @@ from ubot5_node_support.executors import (
     sensor_stream_executor,
     spin,
 )
-
-
-@pytest.fixture
-def context():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=231)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 def test_single_kind_is_the_single_threaded_executor(context):

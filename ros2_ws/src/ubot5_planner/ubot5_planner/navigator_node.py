@@ -23,6 +23,11 @@ where it rests). On start the arms go to the
 bumper posture (ubot5_force/config/bumper_posture.yaml) and, with `use_compliance`, the
 compliance controller's `{arm}/set_control_mode` is asked for "compliant" (skipped with a
 warning when that service is not there: contacts then come from the force estimator).
+
+Single-threaded: the service clients belong to a hidden companion node,
+`_navigator_node_companion` (ubot5_node_support.companion_node), whose thread completes the
+futures `navigator/start` waits for. (On rclpy's multi-threaded executor the odometry fell
+behind the control timer: a robot driving at 0.2 m/s was taken for a drive stall.)
 """
 
 from __future__ import annotations
@@ -35,14 +40,14 @@ from pathlib import Path as FilePath
 import yaml
 from geometry_msgs.msg import PointStamped, PoseArray, Twist
 from nav_msgs.msg import Odometry, Path
-from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from ubot5_interfaces.msg import ComplianceState, ContactEvent, NavigatorStatus
 from ubot5_interfaces.srv import SetControlMode
+from ubot5_node_support.companion_node import CompanionNode
 from ubot5_node_support.log_throttle import KeyedThrottle
 from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import ParameterRangeError, declare_described
@@ -129,7 +134,6 @@ class NavigatorNode(Node):
         self._pose = None
         self._running = False
         self._last_state = None
-        group = ReentrantCallbackGroup()
         self._cmd_pub = self.create_publisher(Twist, "cmd_vel", COMMAND_QOS)
         self._contact_pub = self.create_publisher(ContactEvent, "contact_events", EVENT_QOS)
         self._status_pub = self.create_publisher(NavigatorStatus, "navigator/status", 10)
@@ -146,15 +150,16 @@ class NavigatorNode(Node):
             for arm in ("left", "right"):
                 self.create_subscription(ComplianceState, f"{arm}_arm/compliance_state",
                                          self._on_compliance_state, qos_profile_sensor_data)
-        self.create_service(Trigger, "navigator/start", self._start, callback_group=group)
+        self.create_service(Trigger, "navigator/start", self._start)
         self.create_service(Trigger, "navigator/stop", self._stop)
-        self._mode_clients = {arm: self.create_client(SetControlMode,
-                                                      f"{arm}_arm/set_control_mode",
-                                                      callback_group=group)
+        # The clients' responses come in on the companion's thread: `_start` waits for them.
+        self._companion = CompanionNode(self)
+        self._mode_clients = {arm: self._companion.client(SetControlMode,
+                                                          f"{arm}_arm/set_control_mode")
                               for arm in ("left", "right")}
-        self._rearm_client = (self.create_client(Trigger, "rearm_contacts",
-                                                 callback_group=group)
+        self._rearm_client = (self._companion.client(Trigger, "rearm_contacts")
                               if p["rearm_contacts"] else None)
+        self._companion.start()
         self.create_timer(1.0 / p["control_rate_hz"], self._control)
         self.create_timer(0.5, self._publish_status)
         self.get_logger().info(
@@ -162,6 +167,10 @@ class NavigatorNode(Node):
             f"{config.cruise_speed_m_s:.2f} m/s where driven before, turn in place beyond "
             f"{math.degrees(config.turn_in_place_rad):.0f} deg, back up "
             f"{config.backup_distance_m:.2f} m on a bump")
+
+    def destroy_node(self):
+        self._companion.stop()
+        return super().destroy_node()
 
     def _declare_parameters(self) -> dict:
         declare = functools.partial(declare_described, self, read_only=True)
@@ -370,7 +379,7 @@ class NavigatorNode(Node):
             future = client.call_async(SetControlMode.Request(mode="compliant"))
             deadline = time.monotonic() + self._p["service_timeout_s"]
             while not future.done() and time.monotonic() < deadline:
-                time.sleep(0.02)  # the other executor thread completes the future
+                time.sleep(0.02)  # the companion's thread completes the future
             if not future.done() or not future.result().success:
                 notes.append(f"{arm} arm not compliant")
         return notes
@@ -456,7 +465,7 @@ class NavigatorNode(Node):
 
 def main(args=None) -> None:
     run_node("navigator_node", NavigatorNode,
-             make_executor=lambda node: MultiThreadedExecutor(num_threads=2),
+             make_executor=lambda node: SingleThreadedExecutor(),
              startup_errors=(ParameterValueError, ParameterRangeError), args=args)
 
 
