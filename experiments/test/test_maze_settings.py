@@ -8,16 +8,23 @@ from ubot5_experiments.maze_experiment import _sweep_overrides, _trial_overrides
 
 def test_balancing_defaults_fill_only_what_is_not_set():
     filled = balancing_defaults(TrialSettings(balance=True))
-    assert filled.navigator == {"progress_along_heading": True, "backup_turn_gain_per_s": 0.0}
+    assert filled.navigator == {"progress_along_heading": True, "backup_turn_gain_per_s": 0.0,
+                                "smooth_heading": False}
     assert filled.rearm_detector is True
     explicit = balancing_defaults(TrialSettings(
         balance=True, rearm_detector=False, compliance={"yield_bias_n": 0.0},
         navigator={"progress_along_heading": False, "backup_turn_gain_per_s": 1.5,
-                   "explore_speed_m_s": 0.03}))
+                   "explore_speed_m_s": 0.03, "smooth_heading": True}))
     assert explicit.rearm_detector is False
     assert explicit.compliance == {"yield_bias_n": 0.0}
     assert explicit.navigator == {"progress_along_heading": False, "backup_turn_gain_per_s": 1.5,
-                                  "explore_speed_m_s": 0.03}
+                                  "explore_speed_m_s": 0.03, "smooth_heading": True}
+
+
+def test_drive_mode_steers_by_the_smooth_gradient_by_default():
+    from ubot5_planner.navigator import NavigatorConfig
+
+    assert NavigatorConfig().smooth_heading is True
 
 
 def test_drive_stalls_are_attributed_to_an_end_effector_by_default():

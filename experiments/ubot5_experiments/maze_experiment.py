@@ -20,7 +20,8 @@ controller core tracks the navigator's twist; issue 8); adds `falls` (a fall end
 and `leaning_on_a_wall` (trials ended because the controller reported the robot leaning on
 a wall for 10 s: it cannot get up by itself). Balancing adds to the maze's defaults
 (yield_bias_n=2, rearm_detector=1) `progress_along_heading=1` and
-`backup_turn_gain_per_s=0` (backing up straight; `closed_loop.balancing_defaults`;
+`backup_turn_gain_per_s=0` (backing up straight) and `smooth_heading=0` (steering by the
+bilinear gradient; drive mode steers by the continuous one) (`closed_loop.balancing_defaults`;
 overridable with --navigator).
 Pass `--json results/maze_balance.json --plots results/maze_balance` to keep the drive-mode
 results.

@@ -51,8 +51,11 @@ EPISODE_LOG_MIN_N = 3.0
 # yield bias and the re-arm matter there too.) It backs up straight: retracing the path
 # driven turns in place where it turned, and a body that had leant on a wall end swung its
 # rear corner into that wall end and leant on it (maze 17); straight, 19 / 20 arrived, 0 leaning
-# (retracing: 18 / 20, README "The missions while balancing").
-BALANCE_NAVIGATOR = {"progress_along_heading": True, "backup_turn_gain_per_s": 0.0}
+# (retracing: 18 / 20, README "The missions while balancing"). It steers by the bilinear
+# gradient: with the smooth one 2 of 20 fell within 25 s, wedged turning in place at a wall
+# (README issue 6, "Steering by a continuous gradient").
+BALANCE_NAVIGATOR = {"progress_along_heading": True, "backup_turn_gain_per_s": 0.0,
+                     "smooth_heading": False}
 
 
 @dataclass
@@ -321,8 +324,9 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         planner = HarmonicPlanner(geometry)
         planner.set_goals([maze.goal_m])
         planner.set_start(*maze.start_m)
-        guide = PlannerGuide(planner)
-        navigator = Navigator(guide, NavigatorConfig(**settings.navigator))
+        config = NavigatorConfig(**settings.navigator)
+        guide = PlannerGuide(planner, smooth_heading=bool(config.smooth_heading))
+        navigator = Navigator(guide, config)
         truth = TruthRecorder(sim)
         odometry = sim.odometry
         truth.context = lambda: {

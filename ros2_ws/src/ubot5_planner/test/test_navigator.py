@@ -4,9 +4,11 @@ import math
 
 import numpy as np
 import pytest
+from ubot5_planner.harmonic_solver import LogPotential
 from ubot5_planner.navigator import Navigator, NavigatorConfig, NavigatorError, PlannerGuide
+from ubot5_planner.occupancy_grid import FREE, GridGeometry
 from ubot5_planner.planner import HarmonicPlanner
-from ubot5_planner.potential_field import NoPathError
+from ubot5_planner.potential_field import NoPathError, PotentialField
 from ubot5_planner.streamline_guide import PathGuide
 
 # No exploring slow-down: the bump-handling tests at full speed and turn rates.
@@ -620,3 +622,65 @@ def test_a_blocked_turn_in_place_while_backing_up_ends_the_back_up():
     assert blocked["on"] and nav.stats.turn_stalls == 1
     assert nav.state in ("driving", "turning")
     assert nav.stats.inserted_contacts >= 1
+
+
+
+class _FieldPlanner:
+    """A planner stand-in that serves one fixed potential field."""
+
+    def __init__(self, field):
+        self._field = field
+
+    def field(self):
+        return self._field
+
+
+def _valley_field():
+    """log phi falling 3 per cell away from column 5 (x = 0.55 m) and rising 0.3 per row:
+    a narrow valley along +y on a cell-centre line, where the bilinear patches meet."""
+    geometry = GridGeometry(1.0, 1.0, 0.1, 0.0, 0.0)
+    rows, cols = np.mgrid[0:10, 0:10]
+    log_phi = -3.0 * np.abs(cols - 5) + 0.3 * rows - 10.0
+    potential = LogPotential(log_phi, np.ones((10, 10), bool), 1, 100)
+    return PotentialField(geometry, potential, np.full((10, 10), FREE))
+
+
+@pytest.mark.parametrize("offset_m", [-0.003, -0.0005, 0.0005, 0.003])
+def test_heading_on_a_valley_floor_runs_along_the_valley(offset_m):
+    field = _valley_field()
+    x, y = 0.55 + offset_m, 0.5
+    raw = math.degrees(field.descent_direction(x, y).heading_rad)
+    assert abs(abs(raw) - 90.0) > 60.0  # the bilinear gradient points across the valley
+    heading = math.degrees(PlannerGuide(_FieldPlanner(field)).heading(x, y))
+    assert heading == pytest.approx(90.0, abs=15.0)
+
+
+def test_heading_off_the_valley_floor_still_leads_into_it():
+    guide = PlannerGuide(_FieldPlanner(_valley_field()))
+    assert math.cos(guide.heading(0.32, 0.5)) > 0.5  # west of the floor: eastwards
+    assert math.cos(guide.heading(0.78, 0.5)) < -0.5  # east of it: westwards
+
+
+def test_heading_is_continuous_across_cell_centre_and_edge_lines():
+    """Either side of every line where the bilinear patches meet (cell centres) or the
+    central differences change cells (cell edges), 0.2 mm apart, in a room with a wall,
+    around the start cell too."""
+    planner = HarmonicPlanner()
+    planner.set_goals([(2.0, 0.5)])
+    planner.set_start(-1.5, 0.0)
+    planner.insert_contact([0.19, 0.0, 0.3], [-1.0, 0.0, 0.0], (0.0, 0.0, 0.0))
+    field = planner.field()
+    guide = PlannerGuide(planner)
+    g = field.geometry
+    rng = np.random.default_rng(3)
+    jumps = []
+    for _ in range(300):
+        k = int(rng.integers(3, g.nx - 3))
+        line = g.origin_x_m + (k + rng.choice([0.0, 0.5])) * g.resolution_m
+        y = float(rng.uniform(-2.0, 2.0))
+        if not (field.reachable_from(line, y) and np.isfinite(field.log_phi_at(line, y))):
+            continue
+        a, b = guide.heading(line - 1e-4, y), guide.heading(line + 1e-4, y)
+        jumps.append(abs(math.degrees(math.remainder(a - b, 2 * math.pi))))
+    assert len(jumps) > 150
+    assert max(jumps) < 5.0

@@ -118,6 +118,10 @@ class NavigatorConfig:
     # way commanded (forward driving, backward reversing): a balancing base held at its body
     # pitches onto the obstacle and its axle rolls the other way (README, issue 8)
     progress_along_heading: bool = False
+    # PlannerGuide (in-process planner) only: steer by the gradient continuous in position
+    # (PotentialField.smooth_descent_direction); False: by the bilinear interpolation's own,
+    # which jumps where its patches meet (README issue 6, maze 10)
+    smooth_heading: bool = True
 
     def __post_init__(self):
         for name, value in self.__dict__.items():
@@ -174,16 +178,23 @@ class NavigatorStats:
 class PlannerGuide:
     """Directions from an in-process HarmonicPlanner."""
 
-    def __init__(self, planner: HarmonicPlanner, goal_tolerance_m: float = 0.15):
+    def __init__(self, planner: HarmonicPlanner, goal_tolerance_m: float = 0.15,
+                 smooth_heading: bool = True):
         self.planner = planner
         self.goal_tolerance_m = goal_tolerance_m
+        self.smooth_heading = smooth_heading
         self.path_m = np.zeros((0, 2))
         self.solve_times_s: list[float] = []
         self.last_message = ""
 
     def heading(self, x_m: float, y_m: float) -> float:
-        """Descent heading [rad] at a position; raises NoPathError."""
-        return self.planner.field().descent_direction(x_m, y_m).heading_rad
+        """Descent heading [rad] at a position: with `smooth_heading` continuous in it
+        (`PotentialField.smooth_descent_direction`), else the bilinear interpolation's own;
+        raises NoPathError."""
+        field = self.planner.field()
+        if self.smooth_heading:
+            return field.smooth_descent_direction(x_m, y_m).heading_rad
+        return field.descent_direction(x_m, y_m).heading_rad
 
     def insert(self, contacts: list[Contact]) -> int:
         inserted = 0

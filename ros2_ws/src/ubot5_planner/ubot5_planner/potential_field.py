@@ -28,7 +28,8 @@ class NoPathError(RuntimeError):
 @dataclass(frozen=True)
 class Direction:
     """Unit descent direction in the grid frame, and how it was found ("gradient" of the
-    bilinear interpolation, or "search" of the neighbourhood when the gradient vanishes)."""
+    bilinear interpolation, "smooth" from `smooth_descent_direction`, or "search" of the
+    neighbourhood when the gradient vanishes)."""
 
     x: float
     y: float
@@ -50,14 +51,18 @@ class PotentialField:
         self._goal = labels == GOAL
 
     # -- queries -----------------------------------------------------------------------------
-    def _corners(self, x_m: float, y_m: float):
+    def _patch(self, x_m: float, y_m: float) -> tuple[int, int, float, float]:
+        """The bilinear patch at a position: its lower-left cell (row, col) and the
+        position's fractions (tx, ty) across it."""
         g = self.geometry
         fx = (x_m - g.origin_x_m) / g.resolution_m - 0.5
         fy = (y_m - g.origin_y_m) / g.resolution_m - 0.5
         c0 = int(np.clip(math.floor(fx), 0, g.nx - 2))
         r0 = int(np.clip(math.floor(fy), 0, g.ny - 2))
-        tx = float(np.clip(fx - c0, 0.0, 1.0))
-        ty = float(np.clip(fy - r0, 0.0, 1.0))
+        return r0, c0, float(np.clip(fx - c0, 0.0, 1.0)), float(np.clip(fy - r0, 0.0, 1.0))
+
+    def _corners(self, x_m: float, y_m: float):
+        r0, c0, tx, ty = self._patch(x_m, y_m)
         return r0, c0, tx, ty, self.log_phi[r0:r0 + 2, c0:c0 + 2]
 
     def log_phi_at(self, x_m: float, y_m: float) -> float:
@@ -95,6 +100,33 @@ class PotentialField:
         if norm < 1e-12:
             raise NoPathError("at a cell with no higher neighbour")
         return Direction(dx / norm, dy / norm, "search")
+
+    def smooth_descent_direction(self, x_m: float, y_m: float) -> Direction:
+        """Steepest descent of u from a gradient continuous in position: central differences
+        of phi at the four cells around the position, interpolated bilinearly (method
+        "smooth"); where they cancel, `descent_direction`. Raises NoPathError.
+
+        The bilinear interpolation's own gradient jumps where its patches meet (the
+        cell-centre lines): on the floor of a narrow valley the directions either side point
+        at each other and barely along it, and a robot steering by them turned back and
+        forth on the spot (maze 10, README issue 6)."""
+        g = self.geometry
+        r0, c0, tx, ty = self._patch(x_m, y_m)
+        rows = np.clip(np.arange(r0 - 1, r0 + 3), 0, g.ny - 1)
+        cols = np.clip(np.arange(c0 - 1, c0 + 3), 0, g.nx - 1)
+        block = self.log_phi[np.ix_(rows, cols)]  # 4 x 4 around the patch's 2 x 2 cells
+        top = block.max()
+        if math.isfinite(top):
+            w = np.exp(block - top)  # phi / its largest value here: 0 on obstacles
+            gx = 0.5 * (w[1:3, 2:4] - w[1:3, 0:2])  # at the 2 x 2 cells, [row, col]
+            gy = 0.5 * (w[2:4, 1:3] - w[0:2, 1:3])
+            weights = np.array([[(1 - ty) * (1 - tx), (1 - ty) * tx],
+                                [ty * (1 - tx), ty * tx]])
+            sx, sy = float((weights * gx).sum()), float((weights * gy).sum())
+            norm = math.hypot(sx, sy)
+            if norm > 1e-9:
+                return Direction(sx / norm, sy / norm, "smooth")
+        return self.descent_direction(x_m, y_m)
 
     def _cell(self, x_m: float, y_m: float) -> tuple[int, int]:
         g = self.geometry
