@@ -144,9 +144,9 @@ class ComplianceControllerNode(Node):
         self._companion = CompanionNode(self)
         self._requests = ReentrantCallbackGroup()
         self._companion.subscribe(JointState, "joint_states", self._on_joint_states,
-                                LATEST_SENSOR_QOS)
+                                  LATEST_SENSOR_QOS)
         self._companion.subscribe(JointState, "motor_currents", self._on_motor_currents,
-                                LATEST_SENSOR_QOS)
+                                  LATEST_SENSOR_QOS)
         self._imu = ImuGravityInput(p)
         if self._imu.gravity_from_tilt:
             self._companion.subscribe(Imu, "imu", self._on_imu, qos_profile_sensor_data)
