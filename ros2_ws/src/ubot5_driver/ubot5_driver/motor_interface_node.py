@@ -389,8 +389,8 @@ class MotorInterfaceNode(Node):
         return age <= self._p["max_input_age_s"], age
 
     def _wait_fresh(self, grace_s: float = 0.5) -> tuple[bool, float]:
-        """Fresh input now, or within `grace_s` (a request callback may wait; the executor
-        is multi-threaded)."""
+        """Fresh input now, or within `grace_s` (a request callback may wait: the input
+        comes in on the companion's thread)."""
         deadline = time.monotonic() + grace_s
         fresh, age = self._fresh()
         while not fresh and time.monotonic() < deadline:

@@ -28,11 +28,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from ubot5_node_support.log_throttle import KeyedThrottle
-
-try:
-    from rclpy._rclpy_pybind11 import RCLError
-except ImportError:  # a future rclpy that moves it
-    RCLError = RuntimeError
+from ubot5_node_support.node_main import RCLError
 
 SPIN_TIMEOUT_S = 0.1
 JOIN_TIMEOUT_S = 2.0
