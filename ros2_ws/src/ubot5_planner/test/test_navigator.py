@@ -218,6 +218,26 @@ def test_backing_up_retraces_the_path_driven_and_ends_where_it_ends():
     assert start_x - robot.pose[0] == pytest.approx(0.3 - 0.1, abs=0.05)  # nothing known behind
 
 
+def test_a_second_back_up_does_not_retrace_the_first_one():
+    config = NavigatorConfig(**ONE_SPEED, backup_distance_m=0.15, turn_clearance_m=0.2,
+                             max_backup_distance_m=0.35)
+    nav, robot = _bumped_navigator(config, [0.19, 0.0, 0.3])
+    _, t = _run(nav, robot, 10.0, until=lambda: nav.state in ("driving", "turning"))
+    robot.move = lambda v, w, dt: None  # held: only the yaw below moves
+    for k in range(1, 11):  # it turns 0.5 rad where the first back-up ended
+        robot.pose[2] = 0.05 * k
+        nav.update(t, robot.pose)
+        t += 0.1
+    del robot.move  # the class's unicycle again
+    second_bump = list(robot.pose)
+    assert nav.on_contact([0.19, 0.0, 0.3], [-1.0, 0.0, 0.0], second_bump, "left")
+    outputs, _ = _run(nav, robot, 10.0, t0=t, until=lambda: nav.state in ("driving", "turning"))
+    backing = [o for o in outputs if o.state == "backing_up"]
+    assert backing and all(o.linear_m_s < 0.0 for o in backing[10:])  # no turn in place
+    # the rear went on along the way driven in (-x), not back along the first back-up (+x)
+    assert robot.pose[0] < second_bump[0] - 0.1
+
+
 def test_driving_held_where_no_end_effector_feels_it_is_a_bump():
     planner = HarmonicPlanner()
     planner.set_goals([(2.0, 0.0)])

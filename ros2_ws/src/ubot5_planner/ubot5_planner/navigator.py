@@ -12,7 +12,8 @@ flips with odometry noise, and following it reverses turns mid-way); the turn ra
 at `explore_turn_rate_rad_s` where the way is new (the end-effectors, 0.24 m from the
 centre, sweep into unknown walls too); ramps the speed references linearly. On a bump (a
 contact event from a compliant end-effector) it stops (braking at `bump_decel_m_s2`) and
-backs up by odometry along the path it drove before the bump (the rear steered onto it, gain
+backs up by odometry along the path it drove forward before the bump, less the stretches
+earlier back-ups reversed along (the rear steered onto it, gain
 `backup_turn_gain_per_s`, at most `backup_max_turn_rate_rad_s`, turning in place where the
 path driven turned in place; 0 reverses straight; a turn in place blocked before it has
 reversed `backup_distance_m` reverses straight from there): nothing senses behind, and only
@@ -246,6 +247,9 @@ class Navigator:
         self._wall_points: list[tuple[float, float]] = []  # felt walls, grid frame [m]
         self._wall_tangents: list[tuple[float, float]] = []
         self._driven: list[tuple[float, float]] = []  # the path driven, every 5 cm [m]
+        # ... less what was reversed back along since: the way a back-up retraces (a path
+        # driven and reversed again is not a way back)
+        self._retreat: list[tuple[float, float]] = []
         self.stall_contact: Contact | None = None  # the last stall bump (for the node to send)
         # (stamp [s], horizontal sensed force (2,) [N], end-effector centre (3,) [m]) per arm
         self._sensed: dict[str, deque[tuple[float, np.ndarray, np.ndarray]]] = {}
@@ -310,6 +314,9 @@ class Navigator:
         if self.state != "idle" and (not self._driven or math.hypot(
                 x - self._driven[-1][0], y - self._driven[-1][1]) >= DRIVEN_SPACING_M):
             self._driven.append((x, y))
+        if self.state in ("driving", "turning") and (not self._retreat or math.hypot(
+                x - self._retreat[-1][0], y - self._retreat[-1][1]) >= DRIVEN_SPACING_M):
+            self._retreat.append((x, y))
         if self._start_time is not None and self.state not in ("arrived", "no_path", "stopped",
                                                                 "error", "idle"):
             self.stats.elapsed_s = now_s - self._start_time
@@ -339,7 +346,7 @@ class Navigator:
                 self._backup_from = (x, y)
                 self._backup_from_along = self._along_m
                 self._backup_progress = (0.0, now_s)
-                self._retrace = len(self._driven) - 1
+                self._retrace = len(self._retreat) - 1
                 self._backup_turning = False
                 self._backup_straight = False
                 self._set("backing_up", now_s, "backing up")
@@ -372,6 +379,7 @@ class Navigator:
                     and self.wall_clearance_m(x, y) >= c.turn_clearance_m):
                 self.stats.inserted_contacts += self.guide.insert(self._contacts)
                 self._contacts.clear()
+                del self._retreat[self._retrace + 1:]
                 self._replan(now_s, (x, y, yaw))
                 replanned = True
             elif not in_place:
@@ -516,7 +524,7 @@ class Navigator:
         whether the path driven is used up (nothing known behind) and whether it turns in
         place."""
         c = self.config
-        driven = self._driven
+        driven = self._retreat
         while self._retrace > 0 and math.hypot(driven[self._retrace][0] - x,
                                                driven[self._retrace][1] - y) < RETRACE_AHEAD_M:
             self._retrace -= 1
