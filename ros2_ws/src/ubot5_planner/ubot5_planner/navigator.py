@@ -247,8 +247,8 @@ class Navigator:
         self._wall_points: list[tuple[float, float]] = []  # felt walls, grid frame [m]
         self._wall_tangents: list[tuple[float, float]] = []
         self._driven: list[tuple[float, float]] = []  # the path driven, every 5 cm [m]
-        # ... less what was reversed back along since: the way a back-up retraces (a path
-        # driven and reversed again is not a way back)
+        # the path driven forward less the stretches back-ups reversed along: the way a
+        # back-up retraces (a back-up's own path leads back toward the wall it left)
         self._retreat: list[tuple[float, float]] = []
         self.stall_contact: Contact | None = None  # the last stall bump (for the node to send)
         # (stamp [s], horizontal sensed force (2,) [N], end-effector centre (3,) [m]) per arm
@@ -362,6 +362,7 @@ class Navigator:
                 target_w, retraced, in_place = 0.0, False, False
             else:
                 target_w, retraced, in_place = self._backup_turn(x, y, yaw)
+            del self._retreat[self._retrace + 1:]  # reversed along: no way back any more
             turn_blocked = False
             if in_place:
                 self._backup_progress = (self._backup_progress[0], now_s)
@@ -379,7 +380,6 @@ class Navigator:
                     and self.wall_clearance_m(x, y) >= c.turn_clearance_m):
                 self.stats.inserted_contacts += self.guide.insert(self._contacts)
                 self._contacts.clear()
-                del self._retreat[self._retrace + 1:]
                 self._replan(now_s, (x, y, yaw))
                 replanned = True
             elif not in_place:
