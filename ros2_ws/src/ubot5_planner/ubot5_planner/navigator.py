@@ -59,6 +59,12 @@ STATES = ("idle", "driving", "turning", "bumped", "backing_up", "replanning", "a
           "no_path", "stopped", "error")
 
 
+def _extend_path(points: list[tuple[float, float]], x_m: float, y_m: float) -> None:
+    """Append (x, y) [m] when it lies `DRIVEN_SPACING_M` or more from the last point."""
+    if not points or math.hypot(x_m - points[-1][0], y_m - points[-1][1]) >= DRIVEN_SPACING_M:
+        points.append((x_m, y_m))
+
+
 class NavigatorError(ValueError):
     """Bad navigator settings or input."""
 
@@ -311,12 +317,10 @@ class Navigator:
             mid_yaw = last_yaw + math.remainder(yaw - last_yaw, 2 * math.pi) / 2
             self._along_m += (x - last_x) * math.cos(mid_yaw) + (y - last_y) * math.sin(mid_yaw)
         self._last_pose, self._last_time = (x, y, yaw), now_s
-        if self.state != "idle" and (not self._driven or math.hypot(
-                x - self._driven[-1][0], y - self._driven[-1][1]) >= DRIVEN_SPACING_M):
-            self._driven.append((x, y))
-        if self.state in ("driving", "turning") and (not self._retreat or math.hypot(
-                x - self._retreat[-1][0], y - self._retreat[-1][1]) >= DRIVEN_SPACING_M):
-            self._retreat.append((x, y))
+        if self.state != "idle":
+            _extend_path(self._driven, x, y)
+        if self.state in ("driving", "turning"):
+            _extend_path(self._retreat, x, y)
         if self._start_time is not None and self.state not in ("arrived", "no_path", "stopped",
                                                                 "error", "idle"):
             self.stats.elapsed_s = now_s - self._start_time
