@@ -1,0 +1,124 @@
+"""How often a straight approach to a wall end meets the body before a bumper sphere (issue
+6's body collisions): `ubot5_force.wall_end_coverage` for the configured bumper posture, the
+bumper search with the spheres farther ahead, and fixed sphere placements.
+
+Per case: the sphere centres (x, +-y) [m], `encounters`, `body_first`, its fraction, and the
+fraction per 15-degree bin of the angle between the wall (from its end) and the heading. The
+body is the URDF's non-arm collision shapes; walls are the maze generator's (thickness and
+height of `generate_maze`'s mazes). A picture of the fractions by angle is saved (`--plots`).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ubot5_experiments.framework import ExperimentOptions, ExperimentResult, Progress
+
+NAME = "wall_end_coverage"
+DESCRIPTION = "maze: wall ends met by the body before a bumper sphere, by posture (plan view)"
+
+TRIALS = 2000
+QUICK_TRIALS = 300
+SEARCH_RESOLUTION_DEG = 1.0
+FRONT_MARGINS_M = (0.10, 0.15)  # bumper searches with the spheres this far ahead of the body
+FIXED_PLACEMENTS_M = ((0.20, 0.188), (0.25, 0.188), (0.25, 0.14), (0.25, 0.10))
+
+
+def _cases(geom):
+    """(name, sphere centre x, y of the left one) [m]; the right one mirrors it."""
+    from ubot5_force.arm_kinematics import forward_kinematics, load_arm
+    from ubot5_force.posture_search import (
+        BumperRestrictions,
+        load_bumper_config,
+        search_bumper,
+    )
+
+    configured = load_bumper_config()
+    left = load_arm("left")
+    q = np.array([configured[f"left_arm_{j}_joint"] for j in ("tilt", "pan", "twist",
+                                                              "elbow")])
+    x, y, _ = forward_kinematics(left, q)
+    cases = [("bumper posture (configured)", float(x), float(y))]
+    for margin in FRONT_MARGINS_M:
+        posture = search_bumper(geom, BumperRestrictions(front_margin_m=margin),
+                                math.radians(SEARCH_RESOLUTION_DEG)).as_dict()
+        x, y, _ = posture["end_effector_xyz_m"]
+        degrees = ", ".join(f"{v:g}" for v in posture["positions_deg"])
+        cases.append((f"bumper search, front margin {margin:g} m ({degrees} deg)", float(x),
+                      abs(float(y))))
+    cases += [(f"fixed ({x:g}, +-{y:g}) m", x, y) for x, y in FIXED_PLACEMENTS_M]
+    return cases
+
+
+def _figure(rows, bin_deg: float, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for name, by_angle in rows:
+        centres = [bin_deg * (k + 0.5) for k in range(len(by_angle))]
+        ax.plot(centres, [100 * v for v in by_angle], marker="o", label=name)
+    ax.set_xlabel("wall direction from its end, relative to the heading [deg]")
+    ax.set_ylabel("met by the body first [%]")
+    ax.set_title("Straight approaches to a wall end (plan view)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
+    from ubot5_force.arm_kinematics import body_shapes, load_arm
+    from ubot5_force.contact_detector import END_EFFECTOR_RADIUS_M
+    from ubot5_force.wall_end_coverage import (
+        ANGLE_BIN_RAD,
+        plan_footprint,
+        wall_end_coverage,
+    )
+    from ubot5_sim.maze_generator import generate_maze
+
+    trials = options.trials or (QUICK_TRIALS if options.quick else TRIALS)
+    maze = generate_maze(options.seed)
+    geom = load_arm("right")
+    footprint = plan_footprint(body_shapes(), geom.ground_z, maze.height_m)
+    cases = _cases(geom)
+    metrics = {"trials": trials, "wall_thickness_m": maze.thickness_m,
+               "wall_height_m": maze.height_m, "cases": {}}
+    rows, curves = [], []
+    for done, (name, x, y) in enumerate(cases):
+        result = wall_end_coverage(footprint, [(x, y), (x, -y)], END_EFFECTOR_RADIUS_M,
+                                   maze.thickness_m, trials=trials, seed=options.seed)
+        by_angle = [b / e if e else math.nan for b, e in zip(result.body_first_by_angle,
+                                                              result.encounters_by_angle)]
+        metrics["cases"][name] = {
+            "sphere_centre_x_m": x, "sphere_centre_abs_y_m": y,
+            "encounters": result.encounters, "body_first": result.body_first,
+            "body_first_fraction": result.body_first_fraction,
+            "body_first_fraction_by_angle": by_angle}
+        rows.append((name, f"{x:.3f}", f"{y:.3f}", result.encounters, result.body_first,
+                     f"{100 * result.body_first_fraction:.1f} %"))
+        curves.append((name, by_angle))
+        progress.update("placements", done + 1, len(cases), name)
+    metrics["bumper_posture_body_first_fraction"] = (
+        metrics["cases"][cases[0][0]]["body_first_fraction"])
+    metrics["best_body_first_fraction"] = min(
+        c["body_first_fraction"] for c in metrics["cases"].values())
+    plots = Path(options.plots_dir or Path("results") / NAME)
+    plots.mkdir(parents=True, exist_ok=True)
+    artifacts = [_figure(curves, math.degrees(ANGLE_BIN_RAD), plots / "body_first_by_angle.png")]
+    notes = ["Straight approaches only (a turning robot sweeps its spheres sideways). Each "
+             "wall: one segment from its end, random lateral offset (+-0.3 m) and direction.",
+             f"Best case: {100 * metrics['best_body_first_fraction']:.1f} % of encounters "
+             "reach the body first: none of these placements covers the front."]
+    return ExperimentResult(
+        metrics=metrics,
+        table_header=("case", "sphere x [m]", "sphere |y| [m]", "encounters", "body first",
+                      "fraction"),
+        table_rows=rows, artifacts=artifacts, notes=notes)
