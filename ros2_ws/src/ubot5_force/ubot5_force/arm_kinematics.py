@@ -77,15 +77,16 @@ def _rpy_matrix(rpy) -> np.ndarray:
                      [-sp, cp * sr, cp * cr]])
 
 
-def _shape_x_extent(shape: BodyShape) -> float:
-    """Half-extent along the base x axis of a box, cylinder or sphere."""
+def half_extents(shape: BodyShape) -> np.ndarray:
+    """Half-extents (3,) [m] along the base axes of a box, cylinder or sphere (its
+    axis-aligned bounding box)."""
     if shape.kind == "box":
-        return float(np.abs(shape.rotation[0]) @ (np.asarray(shape.size) / 2))
+        return np.abs(shape.rotation) @ (np.asarray(shape.size, dtype=float) / 2)
     if shape.kind == "cylinder":
         radius, length = shape.size
-        axis_x = abs(shape.rotation[0, 2])
-        return radius * math.sqrt(max(0.0, 1 - axis_x**2)) + length / 2 * axis_x
-    return shape.size[0]
+        axis = np.abs(shape.rotation[:, 2])
+        return radius * np.sqrt(np.clip(1 - axis**2, 0.0, 1.0)) + length / 2 * axis
+    return np.full(3, float(shape.size[0]))
 
 
 def _check(condition: bool, what: str) -> None:
@@ -222,7 +223,7 @@ def _load(side: str, urdf: str) -> ArmGeometry:
     # Ground and body front, from the links that are not part of either arm.
     ground_z = tree.link_pose("base_footprint")[1][2] if "base_footprint" in links else \
         -math.inf
-    front = max((float(sh.centre[0]) + _shape_x_extent(sh) for sh in tree.body_shapes()),
+    front = max((float(sh.centre[0]) + float(half_extents(sh)[0]) for sh in tree.body_shapes()),
                 default=-math.inf)
     ee_link = links[ee_joint.find("child").get("link")]
     radius = 0.0

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ubot5_force.arm_kinematics import BodyShape
+from ubot5_force.arm_kinematics import BodyShape, half_extents
 
 ANGLE_BIN_RAD = math.radians(15.0)
 
@@ -46,25 +46,15 @@ def plan_footprint(shapes: list[BodyShape], ground_z_m: float, wall_height_m: fl
         raise CoverageError("wall_height_m must be > 0")
     rectangles, discs = [], []
     for shape in shapes:
-        rotation = np.asarray(shape.rotation, dtype=float)
-        if shape.kind == "sphere":
-            radius = float(shape.size[0])
-            half = np.full(3, radius)
-        elif shape.kind == "cylinder":
-            radius, length = (float(v) for v in shape.size)
-            axis = rotation[:, 2]
-            # bounding box of a cylinder: per axis r sqrt(1 - a_i^2) + L/2 |a_i|
-            half = radius * np.sqrt(np.clip(1 - axis**2, 0, 1)) + length / 2 * np.abs(axis)
-        elif shape.kind == "box":
-            half = np.abs(rotation) @ (np.asarray(shape.size, dtype=float) / 2)
-        else:
+        if shape.kind not in ("box", "cylinder", "sphere"):
             raise CoverageError(f"{shape.link}: unknown shape kind {shape.kind!r}")
+        half = half_extents(shape)
         centre = np.asarray(shape.centre, dtype=float)
         if centre[2] + half[2] < ground_z_m or centre[2] - half[2] > ground_z_m + wall_height_m:
             continue
-        upright_cylinder = shape.kind == "cylinder" and abs(rotation[2, 2]) > 1 - 1e-9
+        upright_cylinder = shape.kind == "cylinder" and abs(shape.rotation[2, 2]) > 1 - 1e-9
         if shape.kind == "sphere" or upright_cylinder:
-            discs.append((centre[0], centre[1], radius))
+            discs.append((centre[0], centre[1], float(shape.size[0])))
         else:
             rectangles.append((centre[0] - half[0], centre[0] + half[0],
                                centre[1] - half[1], centre[1] + half[1]))
@@ -136,10 +126,17 @@ def _rectangle_distance(a, b, rect, shifts):
     return np.where(_segment_hits_rectangle(a_s, b_s, rect), 0.0, best)
 
 
-def _first_reach(distances, reach):
-    """Index of the first step (axis 1) with distance <= reach, else -1."""
+def _first_reach(distances, reach, never: int):
+    """Index of the first step (axis 1) with distance <= reach, else `never`."""
     hit = distances <= reach
-    return np.where(hit.any(1), hit.argmax(1), -1)
+    return np.where(hit.any(1), hit.argmax(1), never)
+
+
+def _first_disc_reach(a, b, shifts, x, y, reach, never: int):
+    """First step at which the segments a -> b, moved by -shifts along x, come within
+    `reach` of the point (x, y), else `never`."""
+    points = np.stack([x + shifts, np.full_like(shifts, y)], axis=1)  # the point moved instead
+    return _first_reach(_point_segment_distance(points, a, b), reach, never)
 
 
 def wall_end_coverage(footprint: PlanFootprint, sphere_centres_xy, sphere_radius_m: float,
@@ -166,23 +163,16 @@ def wall_end_coverage(footprint: PlanFootprint, sphere_centres_xy, sphere_radius
     shifts = np.arange(0.0, start_ahead_m + wall_length_m, step_m)
     half = wall_thickness_m / 2
     never = len(shifts)
-
-    def first(index):
-        return np.where(index < 0, never, index)
-
     body = np.full(trials, never)
     for rect in footprint.rectangles:
-        body = np.minimum(body, first(_first_reach(_rectangle_distance(a, b, rect, shifts),
-                                                   half)))
+        body = np.minimum(body, _first_reach(_rectangle_distance(a, b, rect, shifts), half,
+                                             never))
     for x, y, radius in footprint.discs:
-        points = np.stack([x + shifts, np.full_like(shifts, y)], axis=1)
-        body = np.minimum(body, first(_first_reach(_point_segment_distance(points, a, b),
-                                                   radius + half)))
+        body = np.minimum(body, _first_disc_reach(a, b, shifts, x, y, radius + half, never))
     sphere = np.full(trials, never)
     for x, y in spheres:
-        points = np.stack([x + shifts, np.full_like(shifts, y)], axis=1)
-        sphere = np.minimum(sphere, first(_first_reach(_point_segment_distance(points, a, b),
-                                                       sphere_radius_m + half)))
+        sphere = np.minimum(sphere, _first_disc_reach(a, b, shifts, x, y,
+                                                      sphere_radius_m + half, never))
     met = np.minimum(body, sphere)
     encounter = (met < never) & (met > 0)
     body_first = encounter & (body < sphere)
