@@ -8,6 +8,7 @@ from ubot5_force.wall_end_coverage import (
     PlanFootprint,
     _rectangle_distance,
     plan_footprint,
+    rank_mirrored_placements,
     wall_end_coverage,
 )
 
@@ -78,3 +79,29 @@ def test_bad_settings_raise(footprint):
         plan_footprint(body_shapes(), 0.0, 0.0)
     empty = PlanFootprint(np.zeros((0, 4)), np.zeros((0, 3)))
     assert wall_end_coverage(empty, [(0.2, 0.2)], 0.04, trials=50).body_first == 0
+
+
+def test_the_ranking_holds_every_pair_of_the_grid_fewest_first(footprint):
+    xs, ys = (0.16, 0.26), (0.05, 0.15)
+    settings = dict(trials=200, seed=2, step_m=0.004)
+    ranked = rank_mirrored_placements(footprint, xs, ys, 0.04, **settings)
+    fractions = {(x, y): wall_end_coverage(footprint, [(x, y), (x, -y)], 0.04,
+                                           **settings).body_first_fraction
+                 for x in xs for y in ys}
+    assert {(p.x_m, p.abs_y_m): p.body_first_fraction for p in ranked} == fractions
+    assert [p.body_first_fraction for p in ranked] == sorted(fractions.values())
+
+
+def test_wide_spheres_across_the_front_leave_nothing_to_the_body(footprint):
+    (only,) = rank_mirrored_placements(footprint, (0.18,), (0.12,), 0.12, trials=200, seed=2,
+                                       step_m=0.004)
+    assert only.body_first_fraction == 0.0
+
+
+def test_an_empty_or_bad_grid_raises(footprint):
+    with pytest.raises(CoverageError):
+        rank_mirrored_placements(footprint, (), (0.1,), 0.04)
+    with pytest.raises(CoverageError):
+        rank_mirrored_placements(footprint, (0.2,), (-0.1,), 0.04)
+    with pytest.raises(CoverageError):
+        rank_mirrored_placements(footprint, (np.nan,), (0.1,), 0.04)

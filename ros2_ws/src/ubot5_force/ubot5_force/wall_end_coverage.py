@@ -10,7 +10,9 @@ and of an end-effector sphere. The body is first when it is reached strictly ear
 trials reached by neither, or touching at the start, are not encounters.
 
 Straight approaches only: a turning robot sweeps its spheres sideways, which this does not
-count. ROS-free; lengths [m], angles [rad].
+count. `rank_mirrored_placements` ranks a grid of mirrored sphere pairs by that count; it
+does not ask whether the arms reach them, so its answer bounds what any posture can do.
+ROS-free; lengths [m], angles [rad].
 """
 
 from __future__ import annotations
@@ -185,3 +187,30 @@ def wall_end_coverage(footprint: PlanFootprint, sphere_centres_xy, sphere_radius
                                                               minlength=n_bins)),
         body_first_by_angle=tuple(int(v) for v in np.bincount(bins[body_first],
                                                               minlength=n_bins)))
+
+
+@dataclass(frozen=True)
+class Placement:
+    """A mirrored sphere pair (x, +-abs_y) [m] and the fraction of its encounters that
+    reached the body first."""
+
+    x_m: float
+    abs_y_m: float
+    body_first_fraction: float
+
+
+def rank_mirrored_placements(footprint: PlanFootprint, xs_m, abs_ys_m,
+                             sphere_radius_m: float, wall_thickness_m: float = 0.05,
+                             **coverage) -> list[Placement]:
+    """Every pair (x, +-|y|) of the grid `xs_m` x `abs_ys_m`, fewest body-first approaches
+    first (grid order on a tie). `coverage`: `wall_end_coverage`'s trials, seed, ranges and
+    step, the same walls for every pair."""
+    xs = [float(v) for v in xs_m]
+    ys = [float(v) for v in abs_ys_m]
+    if not xs or not ys or not all(math.isfinite(v) for v in xs + ys) or min(ys) < 0:
+        raise CoverageError("the grid needs finite x values and finite |y| values >= 0")
+    placements = [
+        Placement(x, y, wall_end_coverage(footprint, [(x, y), (x, -y)], sphere_radius_m,
+                                          wall_thickness_m, **coverage).body_first_fraction)
+        for x in xs for y in ys]
+    return sorted(placements, key=lambda p: p.body_first_fraction)
