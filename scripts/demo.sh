@@ -2,8 +2,9 @@
 # The main demo: the simulated uBot-5 with its arms moving through a posture sequence.
 #   scripts/demo.sh [--duration SECONDS]     (default: until Ctrl-C)
 # scripts/demo.sh grasp [--rtf F] [--seed N]: one grasp by probing (scripts/demo_grasp.sh)
-# scripts/demo.sh maze [--seed N] [--rtf F] [--lockstep S] [--time-limit S] [--out DIR]: one
-#   random maze crossed by touch through the full node graph over DDS (see --help of it)
+# scripts/demo.sh maze [--seed N] [--rtf F] [--lockstep S] [--time-limit S] [--careful]
+#   [--out DIR]: one random maze crossed by touch through the full node graph over DDS (see
+#   --help of it)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 duration=0

@@ -25,6 +25,11 @@ bilinear gradient; drive mode steers by the continuous one) (`closed_loop.balanc
 overridable with --navigator).
 Pass `--json results/maze_balance.json --plots results/maze_balance` to keep the drive-mode
 results.
+
+`--careful`: the node graph's careful-exploring overlay (`ubot5_planner/config/
+careful_exploring.yaml`: the arms sweep, the robot creeps where the way is new; see
+maze/careful_profile.py) under any explicit override, with a `careful_profile.TIME_LIMIT_S`
+limit.
 """
 
 from __future__ import annotations
@@ -106,6 +111,9 @@ def _extra_args(extra):
     parser = argparse.ArgumentParser(prog="scripts/experiment maze", add_help=False)
     parser.add_argument("--balance", action="store_true",
                         help="balancing on two wheels instead of drive mode (issue 8)")
+    parser.add_argument("--careful", action="store_true",
+                        help="careful exploring (ubot5_planner/config/careful_exploring.yaml) "
+                             "under the explicit overrides; a longer time limit")
     parser.add_argument("--mazes", default="",
                         help="comma-separated trial indices k to run (seeds 1000 * seed + k); "
                              "default: 0 .. trials - 1")
@@ -133,6 +141,15 @@ def _extra_args(extra):
         raise SystemExit(f"maze: {exc}") from exc
     if any(k < 0 for k in args.mazes):
         raise SystemExit("maze: --mazes takes indices >= 0")
+    if args.careful:
+        from ubot5_experiments.maze.careful_profile import ProfileError, load_overrides
+
+        try:
+            profile = load_overrides()
+        except ProfileError as exc:
+            raise SystemExit(f"maze: --careful: {exc}") from exc
+        for kind in ("navigator", "sweep", "compliance", "trial_setting"):
+            setattr(args, kind, {**profile[kind], **getattr(args, kind)})
     return args
 
 
@@ -181,6 +198,10 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     if options.jobs > 2:
         progress.log("maze: --jobs capped at 2 (shared 2-core machine)")
     time_limit = QUICK_TIME_LIMIT_S if options.quick else TIME_LIMIT_S
+    if extra.careful and not options.quick:
+        from ubot5_experiments.maze.careful_profile import TIME_LIMIT_S as careful_limit_s
+
+        time_limit = careful_limit_s
     seeds = [1000 * options.seed + k for k in indices]
     plots = options.plots_dir
     tasks = [(s, time_limit, str(plots), k == 0, balance, extra.navigator, extra.compliance,
@@ -225,7 +246,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "median_odometry_error_m": statistics.median(r["odometry_error_m"] for r in results),
         "median_solve_ms": statistics.median(r["solve_ms_median"] for r in results),
         "time_limit_s": time_limit, "maze_seeds": seeds, "per_trial": results,
-        "mode": "balance" if balance else "drive",
+        "mode": "balance" if balance else "drive", "careful": extra.careful,
         "falls": int(sum(r["falls"] for r in results)),
         "leaning_on_a_wall": sum(r["state"] == "leaning on a wall" for r in results),
         "navigator_overrides": extra.navigator, "compliance_overrides": extra.compliance,

@@ -58,6 +58,9 @@ class CrossingSettings:
     rearm_contacts: bool = True
     progress_period_wall_s: float = 5.0
     log_dir: Path = ROOT / "results" / "demo_logs"
+    # a multi-node parameters file passed to every node after its own (e.g. the careful
+    # exploring overlay, maze/careful_profile.py); None: none
+    overlay_params_file: Path | None = None
 
 
 @dataclass
@@ -138,8 +141,12 @@ class DdsCrossing:
                             "-p", f"lockstep_timeout_s:={s.lockstep_timeout_s}"])
         node = [ROS2, "run"]
 
+        overlay = [] if s.overlay_params_file is None else ["--params-file",
+                                                            s.overlay_params_file]
+
         def params(package, name):
-            return ["--ros-args", "--params-file", _share(package) / "config" / f"{name}.yaml"]
+            return (["--ros-args", "--params-file", _share(package) / "config" / f"{name}.yaml"]
+                    + overlay)
 
         self._start("gateway", node + ["ubot5_driver", "motor_interface_node"]
                     + params("ubot5_driver", "motor_interface_node"))

@@ -18,8 +18,12 @@ def main(argv=None) -> int:
                         help="the simulator's real-time factor (at most: lockstep slows it)")
     parser.add_argument("--lockstep", type=float, default=0.05,
                         help="simulator lockstep timeout [s] (0: free-running)")
-    parser.add_argument("--time-limit", type=float, default=900.0,
-                        help="simulated [s] (the maze experiment's limit)")
+    parser.add_argument("--time-limit", type=float, default=None,
+                        help="simulated [s] (default: the maze experiment's, 900 s; 3600 s "
+                             "with --careful)")
+    parser.add_argument("--careful", action="store_true",
+                        help="careful exploring: the nodes also take ubot5_planner/config/"
+                             "careful_exploring.yaml (the arms sweep, the robot creeps)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "demo_maze")
     args = parser.parse_args(argv)
     from ubot5_sim.maze_generator import generate_maze
@@ -28,8 +32,15 @@ def main(argv=None) -> int:
     print(f"[maze] seed {args.seed}: {maze.cells} x {maze.cells} cells of {maze.pitch_m:.2f} m, "
           f"start {maze.start_m}, goal {maze.goal_m} ({maze.corridor_cells} corridor cells); "
           f"simulator at real-time factor {args.rtf:g}, lockstep {args.lockstep:g} s", flush=True)
+    from ubot5_experiments.maze import careful_profile
+    from ubot5_experiments.maze_experiment import TIME_LIMIT_S
+
+    overlay = careful_profile.overlay_path() if args.careful else None
+    time_limit_s = args.time_limit if args.time_limit is not None else (
+        careful_profile.TIME_LIMIT_S if args.careful else TIME_LIMIT_S)
     settings = CrossingSettings(real_time_factor=args.rtf, lockstep_timeout_s=args.lockstep,
-                                time_limit_s=args.time_limit, log_dir=args.out / "logs")
+                                time_limit_s=time_limit_s, log_dir=args.out / "logs",
+                                overlay_params_file=overlay)
 
     def progress(text):
         print(text, flush=True)

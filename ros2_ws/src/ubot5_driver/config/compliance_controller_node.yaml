@@ -33,6 +33,8 @@ compliance_controller_node:
     yield_bias_n: 0.0                     # at rest, lean the compensation as if pushed this
                                           # much along yield_direction [N] (README)
     yield_direction: [-1.0, 0.0, 0.0]     # base frame: the way the end-effector gives way
+    null_space_stiffness_nm_per_rad: 0.0  # compliant: null-space joint spring to the posture
+                                          # (the elbow's drift while sweeping) [N m/rad]
     # Deflection contacts (thesis 6: 2 cm between equilibrium and end-effector).
     deflection_contact_on_m: 0.02
     deflection_contact_off_m: 0.01

@@ -257,6 +257,11 @@ class ComplianceControllerNode(Node):
             "yield_direction": list(d(
                 "yield_direction", [-1.0, 0.0, 0.0],
                 "unit vector (base frame) along which the end-effector should give way")),
+            "null_space_stiffness_nm_per_rad": d(
+                "null_space_stiffness_nm_per_rad", 0.0,
+                "compliant mode: joint spring toward the posture, in the Jacobian's null space "
+                "only (keeps the elbow from drifting while the equilibrium moves) [N m/rad]; "
+                "0 = off", 0.0, 50.0),
             "deflection_contact_on_m": d("deflection_contact_on_m", 0.02,
                                          "compliant arm: horizontal deflection that signals "
                                          "a contact [m] (thesis 6: 2 cm)", 0.001, 0.5),
@@ -311,7 +316,8 @@ class ComplianceControllerNode(Node):
                 coulomb_compensation_fraction=p["coulomb_compensation_fraction"],
                 end_effector_radius_m=p["end_effector_radius_m"],
                 yield_bias_n=p["yield_bias_n"],
-                yield_direction_base=tuple(p["yield_direction"]))
+                yield_direction_base=tuple(p["yield_direction"]),
+                null_space_stiffness_nm_per_rad=p["null_space_stiffness_nm_per_rad"])
         except ValueError as exc:
             raise ParameterRangeError(str(exc)) from exc
 

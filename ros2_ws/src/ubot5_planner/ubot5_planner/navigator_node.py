@@ -163,7 +163,7 @@ class NavigatorNode(Node):
         self.create_timer(1.0 / p["control_rate_hz"], self._control)
         self.create_timer(0.5, self._publish_status)
         self.get_logger().info(
-            f"navigator up: {config.explore_speed_m_s:.2f} m/s exploring, "
+            f"navigator up: {config.explore_speed_m_s:.3g} m/s exploring, "
             f"{config.cruise_speed_m_s:.2f} m/s where driven before, turn in place beyond "
             f"{math.degrees(config.turn_in_place_rad):.0f} deg, back up "
             f"{config.backup_distance_m:.2f} m on a bump")
@@ -181,7 +181,7 @@ class NavigatorNode(Node):
                                         "was driven before [m/s]", 0.01, 2.0),
             "explore_speed_m_s": declare("explore_speed_m_s", d.explore_speed_m_s,
                                          "speed where it was not (a bump may come: the "
-                                         "impact force grows with it) [m/s]", 0.01, 2.0),
+                                         "impact force grows with it) [m/s]", 0.001, 2.0),
             "explore_turn_rate_rad_s": declare("explore_turn_rate_rad_s",
                                                d.explore_turn_rate_rad_s,
                                                "turn rate limit while driving where the way "

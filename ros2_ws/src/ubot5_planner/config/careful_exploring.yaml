@@ -1,0 +1,19 @@
+# Careful exploring: an overlay for the maze's node graph that meets walls with the end-effector
+# spheres only (README, maze: "Careful exploring"). The arms sweep across the body front while
+# the way ahead is new, and the robot creeps there so that each sweep comes back before the
+# body has advanced by the sphere's lead over the forearm. Crossings take ~6x longer.
+# Pass it after each node's own file:
+#   ros2 run ubot5_planner navigator_node --ros-args --params-file <navigator_node.yaml>
+#       --params-file <this file>    (the same for the two other nodes below)
+navigator_node:
+  ros__parameters:
+    explore_speed_m_s: 0.005  # where the way is new [m/s]: 0.06 m per sweep period
+    drive_stall_s: 5.0        # 1 cm of progress takes 2 s at that speed [s]
+    sweep_period_s: 12.0      # sideways peak 0.04 m/s (pi x 0.15 m / 12 s) [s]
+    sweep_ahead_x_m: 0.22     # sphere centres ahead of base_link while sweeping [m]
+compliance_controller_node:
+  ros__parameters:
+    null_space_stiffness_nm_per_rad: 1.0  # the elbow holds its posture while sweeping [N m/rad]
+force_estimator_node:
+  ros__parameters:
+    contact_on_threshold_n: 5.0  # the sweep's own lag reads as ~3 N [N]
