@@ -63,11 +63,11 @@ def _cases(geom, radius_m: float):
 
 
 def _searched_cases(footprint, radius_m: float, thickness_m: float, trials: int, seed: int,
-                    quick: bool, progress: Progress):
+                    quick: bool, score, progress: Progress):
     """The best mirrored pair on the search grid for the robot's sphere radius and for
     `WHAT_IF_RADII_M`: the grid ranked with a quarter of the trials, its `SEARCH_FINALISTS`
-    best scored again with all of them."""
-    from ubot5_force.wall_end_coverage import rank_mirrored_placements, wall_end_coverage
+    best scored again with all of them by `score(x, y, radius)`."""
+    from ubot5_force.wall_end_coverage import rank_mirrored_placements
 
     xs, ys = QUICK_SEARCH_GRID_M if quick else SEARCH_GRID_M
     radii = (radius_m, *WHAT_IF_RADII_M)
@@ -76,9 +76,8 @@ def _searched_cases(footprint, radius_m: float, thickness_m: float, trials: int,
         ranked = rank_mirrored_placements(footprint, xs, ys, radius, thickness_m,
                                           trials=max(trials // 4, 100), seed=seed + 1,
                                           step_m=SEARCH_STEP_M)
-        best = min(ranked[:SEARCH_FINALISTS], key=lambda p: wall_end_coverage(
-            footprint, [(p.x_m, p.abs_y_m), (p.x_m, -p.abs_y_m)], radius, thickness_m,
-            trials=trials, seed=seed).body_first_fraction)
+        best = min(ranked[:SEARCH_FINALISTS],
+                   key=lambda p: score(p.x_m, p.abs_y_m, radius).body_first_fraction)
         label = "best mirrored pair on the grid" if radius == radius_m else (
             f"what if the spheres were r {radius:g} m: best pair")
         cases.append((label, best.x_m, best.abs_y_m, radius))
@@ -121,15 +120,24 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     maze = generate_maze(options.seed)
     geom = load_arm("right")
     footprint = plan_footprint(body_shapes(), geom.ground_z, maze.height_m)
+    scored = {}
+
+    def score(x, y, radius):
+        """The full count for the pair (x, +-y), each pair counted once."""
+        key = (float(x), float(y), float(radius))
+        if key not in scored:
+            scored[key] = wall_end_coverage(footprint, [(x, y), (x, -y)], radius,
+                                            maze.thickness_m, trials=trials, seed=options.seed)
+        return scored[key]
+
     cases = _cases(geom, END_EFFECTOR_RADIUS_M) + _searched_cases(
         footprint, END_EFFECTOR_RADIUS_M, maze.thickness_m, trials, options.seed,
-        options.quick, progress)
+        options.quick, score, progress)
     metrics = {"trials": trials, "wall_thickness_m": maze.thickness_m,
                "wall_height_m": maze.height_m, "cases": {}}
     rows, curves = [], []
     for done, (name, x, y, radius) in enumerate(cases):
-        result = wall_end_coverage(footprint, [(x, y), (x, -y)], radius,
-                                   maze.thickness_m, trials=trials, seed=options.seed)
+        result = score(x, y, radius)
         by_angle = [b / e if e else math.nan for b, e in zip(result.body_first_by_angle,
                                                               result.encounters_by_angle)]
         metrics["cases"][name] = {

@@ -46,8 +46,6 @@ def overrides_from_overlay(data: dict) -> dict:
     from ubot5_planner.arm_sweep import ArmSweepConfig, ArmSweepError
     from ubot5_planner.navigator import NavigatorConfig, NavigatorError
 
-    from ubot5_experiments.maze.closed_loop import TrialSettings
-
     out = {"navigator": {}, "sweep": {}, "compliance": {}, "trial_setting": {}}
     if not isinstance(data, dict):
         raise ProfileError("the overlay must map node names to their parameters")
@@ -71,7 +69,6 @@ def overrides_from_overlay(data: dict) -> dict:
     _check(_field_names(NavigatorConfig), out["navigator"], "navigator_node")
     _check(_field_names(ArmSweepConfig), out["sweep"], "navigator_node sweep_*")
     _check(_field_names(ComplianceConfig), out["compliance"], "compliance_controller_node")
-    _check(_field_names(TrialSettings), out["trial_setting"], "force_estimator_node")
     try:
         NavigatorConfig(**out["navigator"])
         ArmSweepConfig(**out["sweep"])
