@@ -67,6 +67,11 @@ def test_one_wall_room_crossed_through_the_node_graph(crossing):
     # It felt the wall (the straight line to the goal runs through it) and went round its end.
     assert result.bumps >= 1, detail
     assert max(abs(y) for _, y in result.truth_path) > WALL_HALF_M, detail
+    # the bumps are the compliance controller's deflection contacts, each sensed at a true wall
+    # (its point from the walls, by the true base pose; 0.05 m: the estimate's error)
+    deflection = [c for c in result.contacts if c["source"] == "deflection"]
+    assert deflection, f"{result.contacts}\n{detail}"
+    assert not result.false_contacts(sources=("deflection",)), f"{result.contacts}\n{detail}"
     # the wall went into the planner's grid as sensed cells next to x = WALL_X
     from ubot5_planner.occupancy_grid import SENSED
 

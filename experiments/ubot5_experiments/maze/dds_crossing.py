@@ -13,7 +13,9 @@ experiment up as an operator would (walls into the simulator, the bumper posture
 geometry, start and goal, navigator/start) and watches: progress from `odom` and
 `navigator/status`, the pictures from what the planner published (`planner/grid`,
 `planner/path`). The true base path (`/sim/truth/base_pose`) and the true walls are
-evaluation only: the robot's nodes never see them.
+evaluation only: the robot's nodes never see them. They also score each ContactEvent: how
+far its sensed point lies from a true wall (`CrossingResult.contacts`; a bump where there is
+no wall is a false one).
 """
 
 from __future__ import annotations
@@ -80,6 +82,16 @@ class CrossingResult:
     goal_error_m: float
     wall_time_s: float
     logs: dict = field(default_factory=dict)
+    # every ContactEvent on /contact_events: time_s (from the start), arm, source,
+    # force_n, deflection_m and wall_distance_m (the sensed point from the true walls, by the
+    # true base pose: maze/scoring.contact_wall_distance_m; evaluation only)
+    contacts: list = field(default_factory=list)
+
+    def false_contacts(self, sources=("deflection", "force"),
+                       beyond_m: float = 0.05) -> list:
+        """The contacts of `sources` sensed farther than `beyond_m` from any true wall."""
+        return [c for c in self.contacts
+                if c["source"] in sources and c["wall_distance_m"] > beyond_m]
 
 
 def _share(package: str) -> Path:
@@ -115,6 +127,9 @@ class DdsCrossing:
         self._procs: dict[str, Background] = {}
         self._lock = threading.Lock()
         self._truth: list[tuple[float, float]] = []
+        self._truth_pose = None  # (position [m], orientation xyzw) of the last truth message
+        self._contacts: list[dict] = []
+        self._t0 = None  # simulated time at navigator/start [s]
         self._odom: list[tuple[float, float]] = []
         self._pose = None
         self._sim_time_s = 0.0
@@ -198,7 +213,7 @@ class DdsCrossing:
             qos_profile_sensor_data,
         )
         from sensor_msgs.msg import Image, JointState
-        from ubot5_interfaces.msg import ComplianceState, NavigatorStatus
+        from ubot5_interfaces.msg import ComplianceState, ContactEvent, NavigatorStatus
 
         self._Point = Point
         self._context = rclpy.Context()
@@ -216,6 +231,8 @@ class DdsCrossing:
         n.create_subscription(Image, "/planner/potential", self._on_potential, latched)
         n.create_subscription(JointState, "/joint_states", self._on_joints,
                               qos_profile_sensor_data)
+        n.create_subscription(ContactEvent, "/contact_events", self._on_contact,
+                              QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
         for arm in ("left", "right"):
             n.create_subscription(ComplianceState, f"/{arm}_arm/compliance_state",
                                   lambda msg, arm=arm: self._on_compliance(arm, msg), 10)
@@ -241,8 +258,9 @@ class DdsCrossing:
                 self._odom.append(self._pose)
 
     def _on_truth(self, msg) -> None:
-        p = msg.pose.pose.position
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
         with self._lock:
+            self._truth_pose = ((p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
             if not self._truth or math.dist(self._truth[-1], (p.x, p.y)) > 0.01:
                 self._truth.append((p.x, p.y))
 
@@ -266,6 +284,24 @@ class DdsCrossing:
     def _on_joints(self, msg) -> None:
         with self._lock:
             self._joints = dict(zip(msg.name, msg.position))
+
+    def _on_contact(self, msg) -> None:
+        from ubot5_experiments.maze.scoring import contact_wall_distance_m
+
+        with self._lock:
+            pose, t0 = self._truth_pose, self._t0
+        if pose is None or t0 is None:  # the set-up's contacts (the planner resets them)
+            return
+        point = (msg.contact_point.x, msg.contact_point.y, msg.contact_point.z)
+        try:
+            distance = contact_wall_distance_m(self.maze, point, *pose)
+        except ValueError:
+            distance = math.nan
+        record = {"time_s": _stamp_s(msg.header.stamp) - t0, "arm": msg.arm,
+                  "source": msg.source, "force_n": msg.force_magnitude_n,
+                  "deflection_m": msg.deflection_m, "wall_distance_m": distance}
+        with self._lock:
+            self._contacts.append(record)
 
     def _on_compliance(self, arm: str, msg) -> None:
         with self._lock:
@@ -344,6 +380,8 @@ class DdsCrossing:
             self._path = None
         self._wait("a streamline from the planner", lambda: self._path is not None
                    and len(self._path) > 1, 60.0)
+        with self._lock:
+            self._t0 = self._sim_time_s
         answer = self._call(Trigger, "/navigator/start", Trigger.Request())
         if not answer.success:
             raise RuntimeError(f"navigator/start: {answer.message}")
@@ -357,7 +395,7 @@ class DdsCrossing:
             self._make_node()
             self._set_up()
             with self._lock:
-                t0 = self._sim_time_s
+                t0 = self._t0
             next_report = 0.0
             while True:
                 self._check_alive()
@@ -392,6 +430,7 @@ class DdsCrossing:
                                              self._potential)
             truth, odom = np.array(self._truth), np.array(self._odom)
             now = self._sim_time_s - t0
+            contacts = list(self._contacts)
         labels = None
         if grid is not None:
             cells = np.array(grid.data, dtype=np.int16).reshape(grid.info.height, grid.info.width)
@@ -414,7 +453,8 @@ class DdsCrossing:
             labels=labels, final_path=path, log10_phi=potential, final_truth_xy=final,
             goal_error_m=math.dist(final, maze.goal_m),
             wall_time_s=time.monotonic() - wall_start,
-            logs={name: str(proc.log_path) for name, proc in self._procs.items()})
+            logs={name: str(proc.log_path) for name, proc in self._procs.items()},
+            contacts=contacts)
 
 
 def crossing_figure(result: CrossingResult, maze, path: Path, title: str) -> Path:

@@ -1,10 +1,12 @@
 """`scripts/demo.sh maze`: one random maze (`--seed`) crossed by touch through the full node
 graph over DDS (maze/dds_crossing.py), with progress lines, and the Figure 5.3-like picture
-saved at the end (`--out`, default results/demo_maze/)."""
+saved at the end (`--out`, default results/demo_maze/), with the contact events scored
+against the true walls (`maze_seed<N>_contacts.json`)."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -54,8 +56,29 @@ def main(argv=None) -> int:
           f"{result.bumps} bumps, {result.distance_m:.2f} m by odometry, true end "
           f"({result.final_truth_xy[0]:+.2f}, {result.final_truth_xy[1]:+.2f}) m, "
           f"{result.goal_error_m:.2f} m from the goal; {result.message}")
+    contacts = args.out / f"maze_seed{args.seed}_contacts.json"
+    contacts.write_text(json.dumps(result.contacts, indent=1))
+    print(f"[maze] {contact_summary(result)} (each: {contacts})")
     print(f"[maze] picture: {figure}; node logs: {args.out / 'logs'}")
     return 0 if result.success else 1
+
+
+def contact_summary(result) -> str:
+    """One line on the crossing's contact events, scored against the true walls."""
+    counts = {}
+    for contact in result.contacts:
+        counts[contact["source"]] = counts.get(contact["source"], 0) + 1
+    if not counts:
+        return "contact events: none"
+    by_source = ", ".join(f"{n} {source}" for source, n in sorted(counts.items()))
+    sensed = [c for c in result.contacts if c["source"] in ("deflection", "force")]
+    far = result.false_contacts()
+    worst = max((c["wall_distance_m"] for c in sensed), default=0.0)
+    line = f"contact events: {by_source}"
+    if sensed:
+        line += (f"; sensed points from the true walls: at most {worst:.3f} m, "
+                 f"{len(far)} more than 0.05 m off (no wall there)")
+    return line
 
 
 if __name__ == "__main__":

@@ -58,5 +58,28 @@ def shortest_path_m(maze, clearance_m: float = BODY_CLEARANCE_M,
     return float(distance)
 
 
+def contact_wall_distance_m(maze, point_base_m, base_position_m, base_orientation_xyzw) -> float:
+    """How far a sensed contact point lies from the true walls [m] (0 on a wall surface):
+    `point_base_m` in base_link, placed in the world by the true base pose (position [m],
+    orientation quaternion x, y, z, w). A contact sensed where there is no wall is a false
+    bump; one a few cm off is the estimate's error."""
+    from ubot5_sim.maze_generator import distance_to_walls_m
+
+    x, y, z, w = (float(v) for v in base_orientation_xyzw)
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if not norm > 0 or not math.isfinite(norm):
+        raise ValueError("base orientation: not a quaternion")
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    world_from_base = np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    point = np.asarray(base_position_m, dtype=float) + world_from_base @ np.asarray(
+        point_base_m, dtype=float)
+    if not np.isfinite(point).all():
+        raise ValueError("contact point or base position: not finite")
+    return max(0.0, distance_to_walls_m(maze, float(point[0]), float(point[1])))
+
+
 def label_count(mask) -> int:
     return int(ndimage.label(mask)[1])
