@@ -20,8 +20,9 @@ def test_not_sweeping_or_off_holds_the_posture_then_where_the_sweep_stopped():
             for arm in ("left", "right"):
                 assert np.allclose(targets[arm], POSTURE[arm])
     sweep = ArmSweep(POSTURE, SWEEP)
-    swept = sweep.targets(1.0, True)
-    assert not np.allclose(swept["left"], POSTURE["left"])
+    for t in np.arange(0.0, 1.0, 0.02):
+        swept = sweep.targets(t, True)
+    assert not np.allclose(swept["right"], POSTURE["right"])
     for t in (1.5, 3.0, 9.0):
         held = sweep.targets(t, False)
         for arm in ("left", "right"):
@@ -32,8 +33,8 @@ def test_arms_sweep_in_antiphase_between_inner_and_outer_keeping_x_and_z():
     config = ArmSweepConfig(period_s=4.0, inner_y_m=0.05, outer_y_m=0.2)
     sweep = ArmSweep(POSTURE, config)
     times = np.linspace(0.0, 8.0, 801)
-    left = np.array([sweep.targets(t, True)["left"] for t in times])
-    right = np.array([sweep.targets(t, True)["right"] for t in times])
+    left = np.array([sweep.path_point("left", t) for t in times])
+    right = np.array([sweep.path_point("right", t) for t in times])
     assert np.allclose(left[:, [0, 2]], [0.152, 0.319]) and np.allclose(
         right[:, [0, 2]], [0.152, 0.319])
     assert left[:, 1].min() == pytest.approx(0.05) and left[:, 1].max() == pytest.approx(0.2)
@@ -50,7 +51,7 @@ def test_a_4_s_sweep_covers_the_chassis_front_within_the_explore_lead():
     sweep = ArmSweep(POSTURE, SWEEP)
     lead_s = (0.152 + SPHERE_RADIUS_M - 0.08) / 0.045
     times = np.arange(0.0, 2 * sweep.config.period_s, 0.01)
-    ys = np.array([[sweep.targets(t, True)[arm][1] for arm in ("left", "right")]
+    ys = np.array([[sweep.path_point(arm, t)[1] for arm in ("left", "right")]
                    for t in times])
     reach = SPHERE_RADIUS_M + WALL_HALF_THICKNESS_M
     for wall_y in np.linspace(-CHASSIS_HALF_WIDTH_M - WALL_HALF_THICKNESS_M,
@@ -87,7 +88,46 @@ def test_new_targets_are_only_the_moved_ones():
 def test_the_sweep_can_move_the_spheres_ahead_of_the_posture():
     sweep = ArmSweep(POSTURE, ArmSweepConfig(period_s=4.0, ahead_x_m=0.22))
     for t in np.linspace(0.0, 4.0, 9):
-        for target in sweep.targets(t, True).values():
+        for arm in ("left", "right"):
+            target = sweep.path_point(arm, t)
             assert target[0] == pytest.approx(0.22) and target[2] == pytest.approx(0.319)
     with pytest.raises(ArmSweepError):
         ArmSweepConfig(period_s=4.0, ahead_x_m=-0.1)
+
+
+def _run(sweep, schedule, dt_s=0.02, start_s=0.0):
+    """(time [s], sweeping, targets) for a schedule of (duration [s], sweeping)."""
+    out, t = [], start_s
+    for duration_s, sweeping in schedule:
+        for _ in range(int(round(duration_s / dt_s))):
+            out.append((t, sweeping, sweep.targets(t, sweeping)))
+            t += dt_s
+    return out
+
+
+def test_no_target_moves_faster_than_the_sweeps_peak_speed():
+    """Onto the sweep from the posture, sweeping, held (turning, backing up) and resumed: the
+    equilibrium targets never jump (a jump's lag reads as a contact over DDS)."""
+    config = ArmSweepConfig(period_s=12.0, outer_y_m=0.22, ahead_x_m=0.22)
+    run = _run(ArmSweep(POSTURE, config), [(1.0, False), (20.0, True), (3.7, False),
+                                             (9.0, True), (0.5, False), (5.0, True)])
+    for (t0, _, a), (t1, _, b) in zip(run, run[1:]):
+        for arm in ("left", "right"):
+            speed = np.linalg.norm(b[arm] - a[arm]) / (t1 - t0)
+            assert speed <= config.peak_speed_m_s() * (1 + 1e-9), (t1, arm, speed)
+
+
+def test_the_glide_from_the_posture_ends_on_the_path_and_resuming_continues_the_phase():
+    config = ArmSweepConfig(period_s=12.0, outer_y_m=0.22, ahead_x_m=0.22)
+    sweep = ArmSweep(POSTURE, config)
+    run = _run(sweep, [(10.0, True)])
+    # the right arm starts inside (antiphase): 0.15 m from the posture, ~3.2 s at 0.047 m/s
+    sweep_time_s = run[-1][0]
+    for arm in ("left", "right"):
+        assert np.allclose(run[-1][2][arm], sweep.path_point(arm, sweep_time_s), atol=1e-9)
+    held = _run(sweep, [(5.0, False)], start_s=10.0)  # held 5 s: the phase does not run
+    resumed = [sweep.targets(15.0, True), sweep.targets(15.02, True)]
+    for arm in ("left", "right"):
+        assert np.allclose(held[-1][2][arm], run[-1][2][arm])
+        assert np.allclose(resumed[0][arm], sweep.path_point(arm, sweep_time_s))
+        assert np.allclose(resumed[1][arm], sweep.path_point(arm, sweep_time_s + 0.02))

@@ -17,7 +17,11 @@ just met (outer_y_m keeps the turning sweep within the posture's 0.28 m).
 
 A smooth cosine keeps the arm's acceleration (and so its inertial spring force) small: the
 contact detection sees the spring force, which at a steady equilibrium speed balances its
-own damping.
+own damping. For the same reason no target moves faster than the sweep's peak speed: the
+sweep's phase runs only while sweeping (it resumes where it was held), and the first move
+from the posture onto the sweep glides there at that speed. A jump would move the
+equilibrium at the compliance controller's full equilibrium speed (0.15 m/s), and the arm's
+lag behind it (~0.2 s over DDS: 2 cm) reads as a contact.
 """
 
 from __future__ import annotations
@@ -86,27 +90,47 @@ class ArmSweep:
             self.posture_base_m[arm] = point
         self._held = {arm: point.copy() for arm, point in self.posture_base_m.items()}
         self._sent: dict = {}
+        self._sweep_time_s = 0.0  # the sweep's own clock: runs only while sweeping [s]
+        self._last_now_s: float | None = None
+        self._was_sweeping = False
 
-    def offset_y_m(self, arm: str, now_s: float) -> float:
-        """|y| [m] of the arm's sphere centre at `now_s` while sweeping."""
+    def offset_y_m(self, arm: str, sweep_time_s: float) -> float:
+        """|y| [m] of the arm's sphere centre on the sweep path, `sweep_time_s` [s] of
+        sweeping in."""
         c = self.config
         mid = 0.5 * (c.inner_y_m + c.outer_y_m)
         amplitude = 0.5 * (c.outer_y_m - c.inner_y_m)
-        phase = 2.0 * math.pi * now_s / c.period_s + (0.0 if arm == "left" else math.pi)
+        phase = 2.0 * math.pi * sweep_time_s / c.period_s + (0.0 if arm == "left" else math.pi)
         return mid + amplitude * math.cos(phase)
 
+    def path_point(self, arm: str, sweep_time_s: float) -> np.ndarray:
+        """The arm's target on the sweep path [m] (base frame), `sweep_time_s` [s] in."""
+        point = self.posture_base_m[arm]
+        target = point.copy()
+        target[1] = math.copysign(self.offset_y_m(arm, sweep_time_s), point[1])
+        if self.config.ahead_x_m > 0:
+            target[0] = self.config.ahead_x_m
+        return target
+
     def targets(self, now_s: float, sweeping: bool) -> dict:
-        """arm -> equilibrium target [m] (base frame): swept when `sweeping` and enabled,
-        else held where the last sweep left it (at first: the posture's position)."""
+        """arm -> equilibrium target [m] (base frame): moving along the sweep path when
+        `sweeping` and enabled (at most at the sweep's peak speed toward it), else held where
+        the sweep left it (at first: the posture's position). Calls in time order."""
         if not math.isfinite(now_s):
             raise ArmSweepError("now_s must be finite")
-        if sweeping and self.config.enabled:
-            for arm, point in self.posture_base_m.items():
-                target = point.copy()
-                target[1] = math.copysign(self.offset_y_m(arm, now_s), point[1])
-                if self.config.ahead_x_m > 0:
-                    target[0] = self.config.ahead_x_m
-                self._held[arm] = target
+        dt = 0.0 if self._last_now_s is None else max(0.0, now_s - self._last_now_s)
+        self._last_now_s = now_s
+        active = sweeping and self.config.enabled
+        if active:
+            if self._was_sweeping:
+                self._sweep_time_s += dt
+            step_m = self.config.peak_speed_m_s() * dt
+            for arm in self.posture_base_m:
+                held = self._held[arm]
+                gap = self.path_point(arm, self._sweep_time_s) - held
+                distance = float(np.linalg.norm(gap))
+                self._held[arm] = held + (gap if distance <= step_m else gap * step_m / distance)
+        self._was_sweeping = active
         return {arm: target.copy() for arm, target in self._held.items()}
 
     def new_targets(self, now_s: float, sweeping: bool, tolerance_m: float = 1e-4) -> dict:
