@@ -10,9 +10,8 @@ navigator_node:
   ros__parameters:
     explore_speed_m_s: 0.005  # where the way is new [m/s]: 0.06 m per sweep period
     drive_stall_s: 5.0        # 1 cm of progress takes 2 s at that speed [s]
-    sweep_period_s: 12.0      # sideways peak 0.047 m/s (pi x 0.18 m / 12 s) [s]
+    sweep_period_s: 12.0      # sideways peak 0.04 m/s (pi x 0.15 m / 12 s) [s]
     sweep_ahead_x_m: 0.22     # sphere centres ahead of base_link while sweeping [m]
-    sweep_outer_y_m: 0.22     # sphere edge 0.26 m out, 4 cm past the forearm's side [m]
 compliance_controller_node:
   ros__parameters:
     null_space_stiffness_nm_per_rad: 1.0  # the elbow holds its posture while sweeping [N m/rad]

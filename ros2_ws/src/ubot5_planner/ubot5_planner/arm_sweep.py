@@ -9,11 +9,12 @@ centre follows `inner_y_m` .. `outer_y_m` from the centre line as a cosine of pe
 `period_s` (x and z as in the posture), the two arms in antiphase (one inside while the
 other is outside: they never meet and the centre is covered twice per period). A wall
 between the spheres is met from the side by a sweeping sphere before the body reaches it
-(the sphere front leads the chassis front by ~0.11 m: 2.5 s at the explore speed; with
-the default period every lateral position of the chassis front is met within 2.5 s).
+(the sphere front leads the chassis front by ~0.11 m: 2.5 s at 0.045 m/s; with a 4 s
+period every lateral position of the chassis front is met within 2.5 s).
 Elsewhere (cruising where the way was driven, turning, backing up) the equilibria stay
 where the sweep left them: going back to the posture could push a sphere into the wall it
-just met (outer_y_m keeps the turning sweep within the posture's 0.28 m).
+just met (the default outer_y_m and ahead_x_m keep the turning sweep within the
+posture's 0.28 m).
 
 A smooth cosine keeps the arm's acceleration (and so its inertial spring force) small: the
 contact detection sees the spring force, which at a steady equilibrium speed balances its
