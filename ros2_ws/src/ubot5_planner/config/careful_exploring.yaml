@@ -1,8 +1,9 @@
 # Careful exploring: an overlay for the maze's node graph that tries to meet walls with the
-# end-effector spheres only (README, maze: "Careful exploring"; not there yet: 3 body episodes
-# in 1 of 20 mazes). The arms sweep across the body front while the way ahead is new, and the
-# robot creeps there so that each sweep comes back before the body has advanced by the
-# sphere's lead over the forearm. Crossings take ~6x longer.
+# end-effector spheres only (README, maze: "Careful exploring"; not there yet: the arms' sides
+# still meet wall ends beside the robot in some mazes). The arms sweep across the body front
+# while the way ahead is new, and the robot creeps there so that each sweep comes back
+# before the body has advanced by the sphere's lead over the forearm. Crossings take ~6x
+# longer.
 # Pass it after each node's own file:
 #   ros2 run ubot5_planner navigator_node --ros-args --params-file <navigator_node.yaml>
 #       --params-file <this file>    (the same for the two other nodes below)
