@@ -28,10 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ubot5_experiments.maze.scoring import contact_wall_distance_m
 from ubot5_experiments.node_processes import ROOT, Background
 
 ROS2 = ROOT / "scripts" / "bin" / "ros2"
 FINAL_STATES = ("arrived", "no_path", "stopped", "error")
+FALSE_CONTACT_M = 0.05  # a sensed point farther than this from any true wall: no wall there
 
 
 @dataclass
@@ -88,7 +90,7 @@ class CrossingResult:
     contacts: list = field(default_factory=list)
 
     def false_contacts(self, sources=("deflection", "force"),
-                       beyond_m: float = 0.05) -> list:
+                       beyond_m: float = FALSE_CONTACT_M) -> list:
         """The contacts of `sources` sensed farther than `beyond_m` from any true wall."""
         return [c for c in self.contacts
                 if c["source"] in sources and c["wall_distance_m"] > beyond_m]
@@ -286,8 +288,6 @@ class DdsCrossing:
             self._joints = dict(zip(msg.name, msg.position))
 
     def _on_contact(self, msg) -> None:
-        from ubot5_experiments.maze.scoring import contact_wall_distance_m
-
         with self._lock:
             pose, t0 = self._truth_pose, self._t0
         if pose is None or t0 is None:  # the set-up's contacts (the planner resets them)

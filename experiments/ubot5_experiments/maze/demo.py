@@ -10,7 +10,13 @@ import json
 import sys
 from pathlib import Path
 
-from ubot5_experiments.maze.dds_crossing import ROOT, CrossingSettings, DdsCrossing, crossing_figure
+from ubot5_experiments.maze.dds_crossing import (
+    FALSE_CONTACT_M,
+    ROOT,
+    CrossingSettings,
+    DdsCrossing,
+    crossing_figure,
+)
 
 
 def main(argv=None) -> int:
@@ -77,7 +83,7 @@ def contact_summary(result) -> str:
     line = f"contact events: {by_source}"
     if sensed:
         line += (f"; sensed points from the true walls: at most {worst:.3f} m, "
-                 f"{len(far)} more than 0.05 m off (no wall there)")
+                 f"{len(far)} more than {FALSE_CONTACT_M:g} m off (no wall there)")
     return line
 
 

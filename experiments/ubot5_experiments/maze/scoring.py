@@ -8,6 +8,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
+from scipy.spatial.transform import Rotation
 
 SCORING_RESOLUTION_M = 0.025
 BODY_CLEARANCE_M = 0.21  # half the body's width: the centre cannot come closer to a wall
@@ -65,17 +66,12 @@ def contact_wall_distance_m(maze, point_base_m, base_position_m, base_orientatio
     bump; one a few cm off is the estimate's error."""
     from ubot5_sim.maze_generator import distance_to_walls_m
 
-    x, y, z, w = (float(v) for v in base_orientation_xyzw)
-    norm = math.sqrt(x * x + y * y + z * z + w * w)
-    if not norm > 0 or not math.isfinite(norm):
+    quaternion = np.asarray(base_orientation_xyzw, dtype=float)
+    if not (np.isfinite(quaternion).all() and np.linalg.norm(quaternion) > 0):
         raise ValueError("base orientation: not a quaternion")
-    x, y, z, w = x / norm, y / norm, z / norm, w / norm
-    world_from_base = np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-    point = np.asarray(base_position_m, dtype=float) + world_from_base @ np.asarray(
-        point_base_m, dtype=float)
+    world_from_base = Rotation.from_quat(quaternion)  # normalises it
+    point = np.asarray(base_position_m, dtype=float) + world_from_base.apply(
+        np.asarray(point_base_m, dtype=float))
     if not np.isfinite(point).all():
         raise ValueError("contact point or base position: not finite")
     return max(0.0, distance_to_walls_m(maze, float(point[0]), float(point[1])))
