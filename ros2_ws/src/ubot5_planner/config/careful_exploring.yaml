@@ -10,6 +10,8 @@
 navigator_node:
   ros__parameters:
     explore_speed_m_s: 0.005  # where the way is new [m/s]: 0.06 m per sweep period
+    explore_min_turn_radius_m: 1.5  # turn rate there <= 0.0033 rad/s: the arms' sides stay
+                                    # inside the strip the spheres swept [m]
     drive_stall_s: 5.0        # 1 cm of progress takes 2 s at that speed [s]
     sweep_period_s: 12.0      # sideways peak 0.04 m/s (pi x 0.15 m / 12 s) [s]
     sweep_ahead_x_m: 0.22     # sphere centres ahead of base_link while sweeping [m]

@@ -5,6 +5,7 @@ navigator_node:
     cruise_speed_m_s: 0.2         # speed where the way ahead was driven before [m/s]
     explore_speed_m_s: 0.045      # speed where it was not (impact force ~ speed) [m/s]
     explore_turn_rate_rad_s: 0.3  # turn rate limit there (end-effector sweep) [rad/s]
+    explore_min_turn_radius_m: 0.0  # ... and no tighter a curve there (0: off) [m]
     driven_ahead_m: 0.4           # the way ahead: this far along the heading ... [m]
     driven_tolerance_m: 0.1       # ... each point this close to the path driven [m]
     turn_gain_per_s: 1.5          # turn rate = gain x heading error [1/s]

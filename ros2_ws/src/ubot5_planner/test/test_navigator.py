@@ -489,6 +489,28 @@ def test_turn_rate_where_the_way_is_new_is_capped_at_the_explore_rate():
     assert max(driving) == pytest.approx(c.explore_turn_rate_rad_s, abs=1e-6)
 
 
+def test_curve_where_the_way_is_new_is_no_tighter_than_the_explore_radius():
+    """With `explore_min_turn_radius_m`, driving where the way is new turns at most
+    speed / radius (0.045 m/s on a 1.5 m curve: 0.03 rad/s), however large the error below
+    the turn-in-place angle; without it the same error turns 20x faster."""
+    def turn_rates(radius_m):
+        planner = HarmonicPlanner()
+        planner.set_goals([(1.5, 0.0)])
+        planner.set_start(0.0, 0.0)
+        c = NavigatorConfig(explore_min_turn_radius_m=radius_m)
+        nav = Navigator(PlannerGuide(planner), c)
+        robot = Kinematic(yaw=0.5)
+        nav.start(0.0, robot.pose)
+        outputs, _ = _run(nav, robot, 5.0)
+        assert all(o.state == "driving" and o.exploring for o in outputs[1:])
+        return c, [abs(o.angular_rad_s) for o in outputs]
+
+    c, bounded = turn_rates(1.5)
+    assert max(bounded) == pytest.approx(c.explore_speed_m_s / 1.5, rel=1e-6)
+    _, free = turn_rates(0.0)
+    assert max(free) == pytest.approx(c.explore_turn_rate_rad_s, abs=1e-6)
+
+
 class _GoalBehind:
     """A guide whose goal lies straight behind the robot's start, the heading it gives
     wobbling +-0.05 rad about 180 deg every 0.2 s (odometry noise), so the sign of the

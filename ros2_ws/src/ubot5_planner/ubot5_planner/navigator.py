@@ -10,7 +10,8 @@ direction it began to turn in while the error is above `turn_commit_rad` (off by
 goal behind the robot is as far either way round: the sign of a heading error near 180 deg
 flips with odometry noise, and following it reverses turns mid-way); the turn rate is capped
 at `explore_turn_rate_rad_s` where the way is new (the end-effectors, 0.24 m from the
-centre, sweep into unknown walls too); ramps the speed references linearly. On a bump (a
+centre, sweep into unknown walls too), and there to a curve no tighter than
+`explore_min_turn_radius_m` (off by default); ramps the speed references linearly. On a bump (a
 contact event from a compliant end-effector) it stops (braking at `bump_decel_m_s2`) and
 backs up by odometry along the path it drove forward before the bump, less the stretches
 earlier back-ups reversed along (the rear steered onto it, gain
@@ -76,6 +77,11 @@ class NavigatorConfig:
     cruise_speed_m_s: float = 0.2  # where the way ahead was driven before
     explore_speed_m_s: float = 0.045  # where it was not: the next bump may be there
     explore_turn_rate_rad_s: float = 0.3  # turn rate limit there (end-effectors sweep 0.24 m)
+    # ... and there no tighter a curve than this radius: turn rate <= speed / radius (0: off).
+    # Turning toward a side brings what stands beside the arm in toward it; on a curve of
+    # 1.5 m or more the forearm (0.15 m ahead, 0.22 m out) stays inside the strip the swept
+    # spheres (0.22 m ahead, out to 0.23 m) felt (README issue 6, "Careful exploring")
+    explore_min_turn_radius_m: float = 0.0
     driven_ahead_m: float = 0.4  # the way ahead: this far along the heading ...
     driven_tolerance_m: float = 0.1  # ... each point this close to the path driven so far
     turn_gain_per_s: float = 1.5
@@ -420,9 +426,11 @@ class Navigator:
         speed = c.cruise_speed_m_s if known else min(c.explore_speed_m_s, c.cruise_speed_m_s)
         w_max = c.max_turn_rate_rad_s if known else min(c.explore_turn_rate_rad_s,
                                                          c.max_turn_rate_rad_s)
-        w = float(np.clip(c.turn_gain_per_s * error, -w_max, w_max))
         if c.approach_speed_m_s < speed and self.wall_clearance_m(x, y) < c.approach_distance_m:
             speed = c.approach_speed_m_s
+        if not known and c.explore_min_turn_radius_m > 0:
+            w_max = min(w_max, speed / c.explore_min_turn_radius_m)
+        w = float(np.clip(c.turn_gain_per_s * error, -w_max, w_max))
         return speed, w
 
     def on_sensed_force(self, arm: str, stamp_s: float, force_n, end_effector_centre_m) -> None:

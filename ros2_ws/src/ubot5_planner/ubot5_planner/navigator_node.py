@@ -99,6 +99,7 @@ class NavigatorNode(Node):
                 cruise_speed_m_s=p["cruise_speed_m_s"], turn_gain_per_s=p["turn_gain_per_s"],
                 explore_speed_m_s=p["explore_speed_m_s"], driven_ahead_m=p["driven_ahead_m"],
                 explore_turn_rate_rad_s=p["explore_turn_rate_rad_s"],
+                explore_min_turn_radius_m=p["explore_min_turn_radius_m"],
                 driven_tolerance_m=p["driven_tolerance_m"],
                 max_turn_rate_rad_s=p["max_turn_rate_rad_s"],
                 turn_in_place_rad=p["turn_in_place_rad"], resume_drive_rad=p["resume_drive_rad"],
@@ -186,6 +187,11 @@ class NavigatorNode(Node):
                                                d.explore_turn_rate_rad_s,
                                                "turn rate limit while driving where the way "
                                                "is new [rad/s]", 0.01, 5.0),
+            "explore_min_turn_radius_m": declare("explore_min_turn_radius_m",
+                                                 d.explore_min_turn_radius_m,
+                                                 "there no tighter a curve than this: turn "
+                                                 "rate <= speed / radius (0: off) [m]",
+                                                 0.0, 100.0),
             "driven_ahead_m": declare("driven_ahead_m", d.driven_ahead_m,
                                       "the way ahead checked against the path driven "
                                       "(0: always cruise) [m]", 0.0, 5.0),
