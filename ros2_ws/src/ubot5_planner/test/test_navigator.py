@@ -492,7 +492,7 @@ def test_turn_rate_where_the_way_is_new_is_capped_at_the_explore_rate():
 def test_curve_where_the_way_is_new_is_no_tighter_than_the_explore_radius():
     """With `explore_min_turn_radius_m`, driving where the way is new turns at most
     speed / radius (0.045 m/s on a 1.5 m curve: 0.03 rad/s), however large the error below
-    the turn-in-place angle; without it the same error turns 20x faster."""
+    the turn-in-place angle; without it the same error turns 10x faster (0.3 rad/s)."""
     def turn_rates(radius_m):
         planner = HarmonicPlanner()
         planner.set_goals([(1.5, 0.0)])

@@ -189,8 +189,9 @@ class NavigatorNode(Node):
                                                "is new [rad/s]", 0.01, 5.0),
             "explore_min_turn_radius_m": declare("explore_min_turn_radius_m",
                                                  d.explore_min_turn_radius_m,
-                                                 "there no tighter a curve than this: turn "
-                                                 "rate <= speed / radius (0: off) [m]",
+                                                 "where the way is new, no tighter a curve "
+                                                 "than this: turn rate <= speed / radius "
+                                                 "(0: off) [m]",
                                                  0.0, 100.0),
             "driven_ahead_m": declare("driven_ahead_m", d.driven_ahead_m,
                                       "the way ahead checked against the path driven "
