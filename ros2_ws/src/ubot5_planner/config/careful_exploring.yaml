@@ -1,9 +1,9 @@
 # Careful exploring: an overlay for the maze's node graph that tries to meet walls with the
-# end-effector spheres only (README, maze: "Careful exploring"; not there yet: the arms' sides
-# still meet wall ends beside the robot in some mazes). The arms sweep across the body front
-# while the way ahead is new, and the robot creeps there so that each sweep comes back
-# before the body has advanced by the sphere's lead over the forearm. Crossings take ~6x
-# longer.
+# end-effector spheres only (README, maze: "Careful exploring": 0 body contacts over the 20
+# mazes, but 16 / 20 arrived within 3600 s). The arms sweep across the body front while the
+# way ahead is new, and the robot creeps there so that each sweep comes back before the body
+# has advanced by the sphere's lead over the forearm, on curves wide enough that the arms'
+# sides stay in the strip the spheres swept. Crossings take ~7x longer.
 # Pass it after each node's own file:
 #   ros2 run ubot5_planner navigator_node --ros-args --params-file <navigator_node.yaml>
 #       --params-file <this file>    (the same for the two other nodes below)
