@@ -9,11 +9,13 @@
 #       --params-file <this file>    (the same for the two other nodes below)
 navigator_node:
   ros__parameters:
-    explore_speed_m_s: 0.005  # where the way is new [m/s]: 0.06 m per sweep period
-    explore_min_turn_radius_m: 1.5  # turn rate there <= 0.0033 rad/s: the arms' sides stay
+    explore_speed_m_s: 0.0065  # where the way is new [m/s]: 0.05 m while a sphere is away
+                               # from its outer end (7.6 s)
+    explore_min_turn_radius_m: 1.5  # turn rate there <= 0.0043 rad/s: the arms' sides stay
                                     # inside the strip the spheres swept [m]
-    drive_stall_s: 5.0        # 1 cm of progress takes 2 s at that speed [s]
-    sweep_period_s: 12.0      # sideways peak 0.04 m/s (pi x 0.15 m / 12 s) [s]
+    drive_stall_s: 5.0        # 1 cm of progress takes 1.5 s at that speed [s]
+    sweep_period_s: 8.64      # sideways 0.04 m/s (2 x 0.15 m / (8.64 - 1) s) [s]
+    sweep_reversal_s: 1.0     # at constant speed across, reversing in 1 s [s]
     sweep_ahead_x_m: 0.22     # sphere centres ahead of base_link while sweeping [m]
 compliance_controller_node:
   ros__parameters:

@@ -41,5 +41,6 @@ navigator_node:
     sweep_inner_y_m: 0.04         # ... end-effector centre from the centre line, innermost [m]
     sweep_outer_y_m: 0.19         # ... outermost [m] (0 period: no sweep)
     sweep_ahead_x_m: 0.0          # ... centres this far ahead while sweeping [m] (0: posture's)
+    sweep_reversal_s: 0.0         # ... 0: a cosine; > 0: constant speed, reversing in this long [s]
     contact_sources: ""          # ContactEvent sources taken as bumps, comma-separated ("": all)
     rearm_contacts: false        # call the compliance controller's rearm_contacts after each re-plan

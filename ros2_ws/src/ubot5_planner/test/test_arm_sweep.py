@@ -131,3 +131,46 @@ def test_the_glide_from_the_posture_ends_on_the_path_and_resuming_continues_the_
         assert np.allclose(held[-1][2][arm], run[-1][2][arm])
         assert np.allclose(resumed[0][arm], sweep.path_point(arm, sweep_time_s))
         assert np.allclose(resumed[1][arm], sweep.path_point(arm, sweep_time_s + 0.02))
+
+
+def test_a_constant_speed_sweep_reverses_smoothly_within_its_travel():
+    config = ArmSweepConfig(period_s=8.64, reversal_s=1.0, outer_y_m=0.19, inner_y_m=0.04)
+    sweep = ArmSweep(POSTURE, config)
+    dt_s = 0.001
+    times = np.arange(0.0, 2 * config.period_s, dt_s)
+    left = np.array([sweep.offset_y_m("left", t) for t in times])
+    right = np.array([sweep.offset_y_m("right", t) for t in times])
+    assert left.max() == pytest.approx(0.19) and left.min() == pytest.approx(0.04)
+    assert (left + right).max() == pytest.approx(0.23, abs=1e-6)  # antiphase
+    speed = np.diff(left) / dt_s
+    assert np.abs(speed).max() == pytest.approx(config.peak_speed_m_s(), rel=1e-3)
+    # constant speed outside the reversals: 1 s of 4.32 s at each end of a half period
+    crossing = np.abs(speed) > 0.999 * config.peak_speed_m_s()
+    assert crossing.mean() == pytest.approx((8.64 - 2 * 1.0) / 8.64, abs=0.01)
+    # the speed changes by at most 2 x peak / reversal_s per second: no jump
+    accel = np.abs(np.diff(speed) / dt_s)
+    assert accel.max() <= 2 * config.peak_speed_m_s() / 1.0 * (1 + 1e-3)
+
+
+def test_at_the_same_peak_speed_constant_speed_comes_back_to_the_outer_end_sooner():
+    """The careful profile's coverage bound: the time a sphere centre is more than 1 cm from
+    its outer end (where its lead over the forearm is least) each period."""
+    cosine = ArmSweepConfig(period_s=12.0)
+    constant = ArmSweepConfig(period_s=8.64, reversal_s=1.0)
+    assert constant.peak_speed_m_s() == pytest.approx(cosine.peak_speed_m_s(), rel=1e-3)
+
+    def away_s(config):
+        fractions = np.linspace(0.0, 1.0, 100001)
+        return np.mean([config.inward_m(u) > 0.01 for u in fractions]) * config.period_s
+
+    assert away_s(cosine) == pytest.approx(10.0, abs=0.05)
+    assert away_s(constant) == pytest.approx(7.63, abs=0.05)
+
+
+def test_a_reversal_longer_than_half_the_period_is_refused():
+    with pytest.raises(ArmSweepError):
+        ArmSweepConfig(period_s=4.0, reversal_s=2.5)
+    with pytest.raises(ArmSweepError):
+        ArmSweepConfig(period_s=4.0, reversal_s=-1.0)
+    assert ArmSweepConfig(period_s=4.0, reversal_s=2.0).peak_speed_m_s() == pytest.approx(
+        2 * 0.15 / 2.0)

@@ -6,11 +6,12 @@ them is felt by the body, not by an end-effector. A static posture cannot cover 
 (two spheres cover 2 x (0.08 m + the wall's thickness) of the ~0.43 m that a wall end can
 meet), so while the way ahead is new the compliant equilibria move sideways: each sphere's
 centre follows `inner_y_m` .. `outer_y_m` from the centre line as a cosine of period
-`period_s` (x and z as in the posture), the two arms in antiphase (one inside while the
-other is outside: they never meet and the centre is covered twice per period). A wall
-between the spheres is met from the side by a sweeping sphere before the body reaches it
-(the sphere front leads the chassis front by ~0.11 m: 2.5 s at 0.045 m/s; with a 4 s
-period every lateral position of the chassis front is met within 2.5 s).
+`period_s` (or at constant speed: `reversal_s`, below; x and z as in the posture), the two
+arms in antiphase (one inside while the other is outside: they never meet and the centre is
+covered twice per period). A wall between the spheres is met from the side by a sweeping
+sphere before the body reaches it (the sphere front leads the chassis front by ~0.11 m:
+2.5 s at 0.045 m/s; with a 4 s period every lateral position of the chassis front is met
+within 2.5 s).
 Elsewhere (cruising where the way was driven, turning, backing up) the equilibria stay
 where the sweep left them: going back to the posture could push a sphere into the wall it
 just met (the default outer_y_m and ahead_x_m keep the turning sweep within the
@@ -23,6 +24,13 @@ sweep's phase runs only while sweeping (it resumes where it was held), and the f
 from the posture onto the sweep glides there at that speed. A jump would move the
 equilibrium at the compliance controller's full equilibrium speed (0.15 m/s), and the arm's
 lag behind it (~0.2 s over DDS: 2 cm) reads as a contact.
+
+But a cosine dwells at the ends of its travel and crosses the middle at pi / 2 times its
+mean speed: for the same peak speed (the impact force grows with it) it comes back to a
+point near the outer end later than a sweep at constant speed. With `reversal_s` > 0 the
+sphere crosses at constant speed and reverses at each end at constant acceleration in
+`reversal_s`: with a 12 s cosine's peak speed and 1 s reversals the period is 8.6 s, and the
+sphere centre is more than 1 cm inside the outer end for 7.6 s of it instead of 10 s.
 """
 
 from __future__ import annotations
@@ -51,14 +59,19 @@ class ArmSweepConfig:
     # sphere centre ahead of base_link while sweeping [m] (0: the posture's): farther ahead
     # the spheres lead the wheels and the chassis by more, so a slower sweep covers them
     ahead_x_m: float = 0.0
+    # 0: a cosine; > 0: constant speed across, reversing at each end in this long [s]
+    reversal_s: float = 0.0
 
     def __post_init__(self):
-        for name in ("period_s", "inner_y_m", "outer_y_m", "ahead_x_m"):
+        for name in ("period_s", "inner_y_m", "outer_y_m", "ahead_x_m", "reversal_s"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ArmSweepError(f"{name} must be a finite number >= 0, got {value!r}")
         if self.period_s > 0 and not self.inner_y_m < self.outer_y_m:
             raise ArmSweepError("inner_y_m must be below outer_y_m")
+        if self.period_s > 0 and self.reversal_s > 0.5 * self.period_s:
+            raise ArmSweepError("reversal_s must be at most half of period_s (the two "
+                                "reversals of a period)")
 
     @property
     def enabled(self) -> bool:
@@ -68,7 +81,28 @@ class ArmSweepConfig:
         """The sweep's largest equilibrium speed [m/s] (mid-sweep)."""
         if not self.enabled:
             return 0.0
-        return math.pi * (self.outer_y_m - self.inner_y_m) / self.period_s
+        travel_m = self.outer_y_m - self.inner_y_m
+        if self.reversal_s > 0:
+            return 2.0 * travel_m / (self.period_s - self.reversal_s)
+        return math.pi * travel_m / self.period_s
+
+    def inward_m(self, period_fraction: float) -> float:
+        """How far [m] inside the outer end the sphere centre is, a `period_fraction` of a
+        period after it was at the outer end (0 there, `outer_y_m - inner_y_m` at 0.5)."""
+        travel_m = self.outer_y_m - self.inner_y_m
+        u = period_fraction % 1.0
+        if self.reversal_s <= 0:
+            return 0.5 * travel_m * (1.0 - math.cos(2.0 * math.pi * u))
+        t_s = min(u, 1.0 - u) * self.period_s  # time from the outer end, 0 .. period / 2
+        half_s = 0.5 * self.period_s
+        speed = self.peak_speed_m_s()
+        accel = 2.0 * speed / self.reversal_s
+        ramp_s = 0.5 * self.reversal_s
+        if t_s <= ramp_s:
+            return 0.5 * accel * t_s ** 2
+        if t_s >= half_s - ramp_s:
+            return travel_m - 0.5 * accel * (half_s - t_s) ** 2
+        return 0.25 * speed * self.reversal_s + speed * (t_s - ramp_s)
 
 
 class ArmSweep:
@@ -99,10 +133,8 @@ class ArmSweep:
         """|y| [m] of the arm's sphere centre on the sweep path, `sweep_time_s` [s] of
         sweeping in."""
         c = self.config
-        mid = 0.5 * (c.inner_y_m + c.outer_y_m)
-        amplitude = 0.5 * (c.outer_y_m - c.inner_y_m)
-        phase = 2.0 * math.pi * sweep_time_s / c.period_s + (0.0 if arm == "left" else math.pi)
-        return mid + amplitude * math.cos(phase)
+        fraction = sweep_time_s / c.period_s + (0.0 if arm == "left" else 0.5)
+        return c.outer_y_m - c.inward_m(fraction)
 
     def path_point(self, arm: str, sweep_time_s: float) -> np.ndarray:
         """The arm's target on the sweep path [m] (base frame), `sweep_time_s` [s] in."""

@@ -124,7 +124,8 @@ class NavigatorNode(Node):
             raise ParameterValueError(f"bumper posture: {exc}") from exc
         try:
             self._sweep_config = ArmSweepConfig(p["sweep_period_s"], p["sweep_inner_y_m"],
-                                                p["sweep_outer_y_m"], p["sweep_ahead_x_m"])
+                                                p["sweep_outer_y_m"], p["sweep_ahead_x_m"],
+                                                p["sweep_reversal_s"])
             self._end_effectors = end_effectors
             self._sweep = ArmSweep(end_effectors, self._sweep_config)
         except ArmSweepError as exc:
@@ -291,6 +292,10 @@ class NavigatorNode(Node):
                                        "sweep: end-effector centres this far ahead of "
                                        "base_link while sweeping (0: the posture's) [m]",
                                        0.0, 0.5),
+            "sweep_reversal_s": declare("sweep_reversal_s", ArmSweepConfig().reversal_s,
+                                        "sweep: 0, a cosine; > 0, constant speed across and "
+                                        "a reversal of this long at each end (at most half "
+                                        "the period) [s]", 0.0, 30.0),
             "contact_sources": declare("contact_sources", "",
                                        "comma-separated ContactEvent sources taken as bumps "
                                        "(e.g. 'deflection': the compliance controller's, as in "
