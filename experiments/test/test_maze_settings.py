@@ -2,8 +2,16 @@
 navigator options under the explicit settings only."""
 
 import pytest
+from ubot5_experiments.maze import careful_profile
 from ubot5_experiments.maze.closed_loop import MAZE_COMPLIANCE, TrialSettings, balancing_defaults
-from ubot5_experiments.maze_experiment import _sweep_overrides, _trial_overrides
+from ubot5_experiments.maze_experiment import (
+    QUICK_TIME_LIMIT_S,
+    TIME_LIMIT_S,
+    _extra_args,
+    _sweep_overrides,
+    _time_limit_s,
+    _trial_overrides,
+)
 
 
 def test_balancing_defaults_fill_only_what_is_not_set():
@@ -48,3 +56,14 @@ def test_sweep_overrides_are_checked_against_the_sweep_config():
         _sweep_overrides(["period=3"])
     with pytest.raises(ValueError, match="inner_y_m must be below"):
         _sweep_overrides(["period_s=3", "inner_y_m=0.2"])
+
+
+def test_an_explicit_time_limit_wins_over_the_quick_and_careful_ones():
+    assert _time_limit_s(False, False, None) == TIME_LIMIT_S
+    assert _time_limit_s(True, True, None) == QUICK_TIME_LIMIT_S
+    assert _time_limit_s(False, True, None) == careful_profile.TIME_LIMIT_S
+    assert _time_limit_s(True, True, 7200.0) == 7200.0
+    assert _extra_args(["--time-limit", "7200"]).time_limit == 7200.0
+    for bad in ("0", "-5", "nan", "inf"):
+        with pytest.raises(SystemExit, match="--time-limit"):
+            _extra_args(["--time-limit", bad])

@@ -114,6 +114,10 @@ def _extra_args(extra):
     parser.add_argument("--careful", action="store_true",
                         help="careful exploring (ubot5_planner/config/careful_exploring.yaml) "
                              "under the explicit overrides; a longer time limit")
+    parser.add_argument("--time-limit", type=float, default=None, metavar="S",
+                        help=f"simulated seconds a trial may take (default {TIME_LIMIT_S:g}; "
+                             "with --careful its profile's; --quick: "
+                             f"{QUICK_TIME_LIMIT_S:g})")
     parser.add_argument("--mazes", default="",
                         help="comma-separated trial indices k to run (seeds 1000 * seed + k); "
                              "default: 0 .. trials - 1")
@@ -141,6 +145,9 @@ def _extra_args(extra):
         raise SystemExit(f"maze: {exc}") from exc
     if any(k < 0 for k in args.mazes):
         raise SystemExit("maze: --mazes takes indices >= 0")
+    if args.time_limit is not None and not (math.isfinite(args.time_limit)
+                                            and args.time_limit > 0):
+        raise SystemExit("maze: --time-limit takes a number of seconds > 0")
     if args.careful:
         from ubot5_experiments.maze.careful_profile import ProfileError, load_overrides
 
@@ -188,6 +195,20 @@ def _trial_overrides(items) -> dict:
     return out
 
 
+def _time_limit_s(quick: bool, careful: bool, explicit_s: float | None) -> float:
+    """A trial's time limit [s]: `--time-limit`, else the quick run's, the careful
+    profile's or the default."""
+    if explicit_s is not None:
+        return explicit_s
+    if quick:
+        return QUICK_TIME_LIMIT_S
+    if careful:
+        from ubot5_experiments.maze.careful_profile import TIME_LIMIT_S as careful_limit_s
+
+        return careful_limit_s
+    return TIME_LIMIT_S
+
+
 def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     extra = _extra_args(options.extra)
     balance = extra.balance
@@ -197,11 +218,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     jobs = max(1, min(options.jobs, 2))
     if options.jobs > 2:
         progress.log("maze: --jobs capped at 2 (shared 2-core machine)")
-    time_limit = QUICK_TIME_LIMIT_S if options.quick else TIME_LIMIT_S
-    if extra.careful and not options.quick:
-        from ubot5_experiments.maze.careful_profile import TIME_LIMIT_S as careful_limit_s
-
-        time_limit = careful_limit_s
+    time_limit = _time_limit_s(options.quick, extra.careful, extra.time_limit)
     seeds = [1000 * options.seed + k for k in indices]
     plots = options.plots_dir
     tasks = [(s, time_limit, str(plots), k == 0, balance, extra.navigator, extra.compliance,
