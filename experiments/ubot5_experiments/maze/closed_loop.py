@@ -116,6 +116,7 @@ class TrialResult:
     falls: int = 0
     touch_episodes: list = field(default_factory=list)  # end-effector contacts >= 3 N
     turn_stalls: int = 0  # turns in place that got nowhere (NavigatorConfig.turn_stall_s)
+    bump_shrinks: int = 0  # no paths answered by shortening the bumps (HarmonicPlanner.plan)
 
     @property
     def path_ratio(self) -> float:
@@ -413,6 +414,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                    else navigator.state), falls=int(base.fallen),
             time_s=sim.time_s - t0, driven_m=driven, shortest_m=shortest_path_m(maze),
             bumps=navigator.stats.bumps, turn_stalls=navigator.stats.turn_stalls,
+            bump_shrinks=planner.bump_shrinks,
             body_collisions=truth.collision_events,
             body_collision_links=sorted(truth.collision_links),
             body_collision_episodes=truth.episodes,

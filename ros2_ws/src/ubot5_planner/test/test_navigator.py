@@ -101,7 +101,8 @@ def test_no_path_stops_the_robot():
     planner = HarmonicPlanner()
     planner.set_goals([(2.0, 2.0)])
     nav = Navigator(PlannerGuide(planner))
-    for y in (-2.0, -1.0, 0.0, 1.0, 2.0):  # a sensed wall all across
+    for y in (-2.5, -2.0, -1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.0, 2.5):  # a sensed wall
+        # all across, closed even when the bumps are shortened to their footprint
         planner.insert_obstacle((1.0, y), (-1.0, 0.0))
     robot = Kinematic(-1.0, 0.0, 0.0)
     nav.start(0.0, robot.pose)

@@ -222,9 +222,9 @@ class PlannerGuide:
 
     def replan(self, now_s: float, pose) -> bool | None:
         """True: a path from here; False: no path; None: not ready yet."""
+        plan = self.planner.plan(pose[0], pose[1])
         field = self.planner.field()
         self.solve_times_s.append(self.planner.last_solve_s)
-        plan = self.planner.plan(pose[0], pose[1])
         self.path_m = plan.path_m
         self.last_message = plan.message
         return not plan.no_path and field.reachable_from(pose[0], pose[1])

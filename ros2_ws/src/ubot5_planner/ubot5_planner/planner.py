@@ -1,5 +1,12 @@
 """The harmonic-function planner, ROS-free: grid, goals and start, bumps in, potential and
-streamline out. The planner node and the in-process maze experiment both drive this class."""
+streamline out. The planner node and the in-process maze experiment both drive this class.
+
+A bump's ellipse stands for more than was felt: the footprint around the contact point, and
+a wall patch `patch_half_length_m` either side of it. Where the patch is wrong, at a wall
+end beside an opening, the ellipses can close a real way through. So when the grid leaves
+no path, the planner puts every bump in again with the shorter `no_path_patch_half_length_m`
+patch and plans once more; the footprint dilation stays. Only when that frees no cell does
+"no path" stand."""
 
 from __future__ import annotations
 
@@ -8,9 +15,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ubot5_planner.bump_obstacles import EllipseSizing, contact_in_grid_frame, ellipse_mask
+from ubot5_planner.bump_obstacles import (
+    BumpError,
+    EllipseSizing,
+    contact_in_grid_frame,
+    ellipse_mask,
+)
 from ubot5_planner.harmonic_solver import FactorCache, LogPotential, solve_log_potential
-from ubot5_planner.occupancy_grid import GridError, GridGeometry, OccupancyGrid
+from ubot5_planner.occupancy_grid import SENSED, GridError, GridGeometry, OccupancyGrid
 from ubot5_planner.potential_field import NoPathError, PotentialField
 
 
@@ -26,8 +38,20 @@ class Plan:
 
 class HarmonicPlanner:
     def __init__(self, geometry: GridGeometry | None = None,
-                 sizing: EllipseSizing | None = None):
+                 sizing: EllipseSizing | None = None,
+                 no_path_patch_half_length_m: float | None = 0.0):
+        """`no_path_patch_half_length_m` [m]: the patch of the bumps put in again when the
+        grid leaves no path (None: no second try); at most the sizing's patch."""
         self.sizing = sizing or EllipseSizing()
+        self.no_path_sizing: EllipseSizing | None = None
+        if no_path_patch_half_length_m is not None:
+            if not no_path_patch_half_length_m <= self.sizing.patch_half_length_m:
+                raise BumpError(
+                    f"no-path patch half-length {no_path_patch_half_length_m} m must be at most "
+                    f"the bumps' {self.sizing.patch_half_length_m} m")
+            self.no_path_sizing = EllipseSizing(self.sizing.footprint_radius_m,
+                                                no_path_patch_half_length_m)
+        self.bump_shrinks = 0  # times the bumps were put in again for a no path
         self.grid = OccupancyGrid(geometry or GridGeometry())
         self._field: PotentialField | None = None
         self._factors = FactorCache()  # re-solves after a bump re-factor only what changed
@@ -108,10 +132,41 @@ class HarmonicPlanner:
         return self._field
 
     def plan(self, x_m: float, y_m: float) -> Plan:
-        """Streamline from (x, y) [m] in the grid frame to a goal."""
+        """Streamline from (x, y) [m] in the grid frame to a goal; with no path, a second
+        try with the bumps' patches shortened (module docstring)."""
+        plan = self._streamline(x_m, y_m)
+        if plan.no_path:
+            freed = self._shrink_bumps()
+            if freed:
+                retry = self._streamline(x_m, y_m)
+                note = (f"no path with the bumps' {self.sizing.patch_half_length_m} m patches "
+                        f"({plan.message}); {len(self.bumps)} bumps put in again with "
+                        f"{self.no_path_sizing.patch_half_length_m} m patches freed {freed} "
+                        "cells")
+                retry.message = (f"{note}, still no path: {retry.message}" if retry.no_path
+                                 else note)
+                return retry
+        return plan
+
+    def _streamline(self, x_m: float, y_m: float) -> Plan:
         field = self.field()
         try:
             path = field.streamline(x_m, y_m)
         except NoPathError as exc:
             return Plan(np.zeros((0, 2)), True, self.last_solve_s, str(exc))
         return Plan(path, False, self.last_solve_s)
+
+    def _shrink_bumps(self) -> int:
+        """Every bump again at `no_path_sizing`; returns how many cells that freed."""
+        if self.no_path_sizing is None or not self.bumps:
+            return 0
+        sensed_before = np.count_nonzero(self.grid.labels == SENSED)
+        self.grid.clear_sensed()
+        for point, normal in self.bumps:
+            self.grid.add_sensed_obstacle(
+                ellipse_mask(self.geometry, point, normal, self.no_path_sizing))
+        freed = int(sensed_before - np.count_nonzero(self.grid.labels == SENSED))
+        if freed:
+            self._field = None
+            self.bump_shrinks += 1
+        return freed

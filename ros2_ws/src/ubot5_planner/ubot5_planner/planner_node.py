@@ -74,9 +74,11 @@ class PlannerNode(Node):
             geometry = GridGeometry(p["size_x_m"], p["size_y_m"], p["resolution_m"],
                                     p["origin_x_m"], p["origin_y_m"])
             sizing = EllipseSizing(p["footprint_radius_m"], p["patch_half_length_m"])
+            no_path_patch = p["no_path_patch_half_length_m"]
+            self.planner = HarmonicPlanner(geometry, sizing,
+                                           no_path_patch if no_path_patch >= 0 else None)
         except (GridError, BumpError) as exc:
             raise ParameterValueError(str(exc)) from exc
-        self.planner = HarmonicPlanner(geometry, sizing)
         self._throttle = KeyedThrottle(2.0)
         self._poses: list[tuple[float, tuple[float, float, float]]] = []
         self._frame = p["grid_frame_id"]
@@ -123,6 +125,11 @@ class PlannerNode(Node):
             "patch_half_length_m": declare("patch_half_length_m", 0.25,
                                            "half-length of the wall patch a bump stands for "
                                            "[m]", 0.0, 5.0),
+            "no_path_patch_half_length_m": declare(
+                "no_path_patch_half_length_m", 0.0,
+                "when the bumps leave no path, all are put in again with this patch half-length "
+                "and the plan tried once more [m]; at most patch_half_length_m; negative: no "
+                "second try", -1.0, 5.0),
             "goal_x_m": declare("goal_x_m", math.nan,
                                 "initial goal x in the grid frame [m] (NaN: none; more goals "
                                 "through planner/set_goals)"),
@@ -292,6 +299,7 @@ class PlannerNode(Node):
             return
         x, y, _ = self._poses[-1][1]
         try:
+            shrinks = self.planner.bump_shrinks
             start, start_cpu = time.perf_counter(), time.process_time()
             plan = self.planner.plan(x, y)
             elapsed = time.perf_counter() - start
@@ -308,6 +316,9 @@ class PlannerNode(Node):
             pose.pose.orientation.w = 1.0
             msg.poses.append(pose)
         self._path_pub.publish(msg)
+        if self.planner.bump_shrinks != shrinks:
+            self.get_logger().info(plan.message)
+            self._publish_maps()
         if plan.no_path:
             self._warn("no path", f"no path from ({x:.2f}, {y:.2f}) m: {plan.message}")
         elif elapsed > 0.5:
