@@ -48,7 +48,7 @@ class CrossingSettings:
     publish_rate_hz: float = 250.0
     sim_seed: int = 0
     time_limit_s: float = 900.0
-    wall_timeout_s: float = 1800.0
+    wall_timeout_s: float = 1800.0  # wall-clock guard against a stalled graph [s]
     grid_cells: int = 75
     cruise_speed_m_s: float | None = None  # None: the navigator's default
     explore_speed_m_s: float | None = None  # where the way is new; None: the navigator's default
@@ -83,6 +83,8 @@ class CrossingResult:
     final_truth_xy: tuple[float, float]
     goal_error_m: float
     wall_time_s: float
+    # what ended the crossing: the navigator's final state, the time limit or the wall timeout
+    ended_by: str = ""
     logs: dict = field(default_factory=dict)
     # every ContactEvent on /contact_events: time_s (from the start), arm, source,
     # force_n, deflection_m and wall_distance_m (the sensed point from the true walls, by the
@@ -94,6 +96,21 @@ class CrossingResult:
         """The contacts of `sources` sensed farther than `beyond_m` from any true wall."""
         return [c for c in self.contacts
                 if c["source"] in sources and c["wall_distance_m"] > beyond_m]
+
+
+def crossing_end(state: str | None, state_elapsed_s: float, sim_s: float, wall_s: float,
+                 settings: CrossingSettings) -> str:
+    """What ends a crossing now ("" while it goes on): the navigator in a final state, the
+    simulated time limit or the wall-clock timeout. Times: `sim_s` simulated since the start,
+    `wall_s` wall-clock [s]."""
+    if state in FINAL_STATES and state_elapsed_s > 0:
+        return f"the navigator ({state})"
+    if sim_s >= settings.time_limit_s:
+        return f"the time limit ({settings.time_limit_s:g} s simulated)"
+    if wall_s >= settings.wall_timeout_s:
+        return (f"the wall timeout ({settings.wall_timeout_s:g} s wall, at "
+                f"{sim_s / max(wall_s, 1e-9):.2f} of real time)")
+    return ""
 
 
 def _share(package: str) -> Path:
@@ -409,19 +426,20 @@ class DdsCrossing:
                             f"[maze] t = {now:5.1f} s (wall {wall:4.0f} s): {status.state:11s}"
                             f" at ({pose[0]:+.2f}, {pose[1]:+.2f}) m, {status.bumps} bumps, "
                             f"{status.distance_m:.2f} m driven")
-                if status is not None and status.state in FINAL_STATES and status.elapsed_s > 0:
-                    break
-                if now >= s.time_limit_s or wall >= s.wall_timeout_s:
+                ended_by = crossing_end(status.state if status is not None else None,
+                                        status.elapsed_s if status is not None else 0.0,
+                                        now, wall, s)
+                if ended_by:
                     break
                 time.sleep(0.1)
             time.sleep(0.5)  # the last grid / path / truth messages
-            return self._result(t0, wall_start)
+            return self._result(t0, wall_start, ended_by)
         finally:
             self._stop_all()
             if hasattr(self, "_context"):
                 self._context.try_shutdown()
 
-    def _result(self, t0: float, wall_start: float) -> CrossingResult:
+    def _result(self, t0: float, wall_start: float, ended_by: str) -> CrossingResult:
         from ubot5_planner.occupancy_grid import BORDER, FREE, GOAL, SENSED, START
 
         maze = self.maze
@@ -452,7 +470,7 @@ class DdsCrossing:
             distance_m=status.distance_m if status else 0.0, truth_path=truth, odom_path=odom,
             labels=labels, final_path=path, log10_phi=potential, final_truth_xy=final,
             goal_error_m=math.dist(final, maze.goal_m),
-            wall_time_s=time.monotonic() - wall_start,
+            wall_time_s=time.monotonic() - wall_start, ended_by=ended_by,
             logs={name: str(proc.log_path) for name, proc in self._procs.items()},
             contacts=contacts)
 

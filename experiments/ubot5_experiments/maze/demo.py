@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -17,6 +18,8 @@ from ubot5_experiments.maze.dds_crossing import (
     DdsCrossing,
     crossing_figure,
 )
+
+MIN_REAL_TIME_FACTOR = 0.1  # the default wall timeout: the time limit at this pace
 
 
 def main(argv=None) -> int:
@@ -29,32 +32,44 @@ def main(argv=None) -> int:
     parser.add_argument("--time-limit", type=float, default=None,
                         help="simulated [s] (default: the maze experiment's, 900 s; 3600 s "
                              "with --careful)")
+    parser.add_argument("--wall-timeout", type=float, default=None, metavar="S",
+                        help="wall-clock seconds before the demo gives up (default: the time "
+                             f"limit at {MIN_REAL_TIME_FACTOR:g} of real time; the graph ran "
+                             "at 0.2-0.4 on 2 cores)")
     parser.add_argument("--careful", action="store_true",
                         help="careful exploring: the nodes also take ubot5_planner/config/"
                              "careful_exploring.yaml (the arms sweep, the robot creeps)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "demo_maze")
     args = parser.parse_args(argv)
+    for name in ("time_limit", "wall_timeout"):
+        value = getattr(args, name)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            parser.error(f"--{name.replace('_', '-')} takes a number of seconds > 0")
     from ubot5_sim.maze_generator import generate_maze
 
     maze = generate_maze(args.seed)
-    print(f"[maze] seed {args.seed}: {maze.cells} x {maze.cells} cells of {maze.pitch_m:.2f} m, "
-          f"start {maze.start_m}, goal {maze.goal_m} ({maze.corridor_cells} corridor cells); "
-          f"simulator at real-time factor {args.rtf:g}, lockstep {args.lockstep:g} s", flush=True)
     from ubot5_experiments.maze import careful_profile
     from ubot5_experiments.maze_experiment import TIME_LIMIT_S
 
     overlay = careful_profile.overlay_path() if args.careful else None
     time_limit_s = args.time_limit if args.time_limit is not None else (
         careful_profile.TIME_LIMIT_S if args.careful else TIME_LIMIT_S)
+    wall_timeout_s = (args.wall_timeout if args.wall_timeout is not None
+                      else time_limit_s / MIN_REAL_TIME_FACTOR)
+    print(f"[maze] seed {args.seed}: {maze.cells} x {maze.cells} cells of {maze.pitch_m:.2f} m, "
+          f"start {maze.start_m}, goal {maze.goal_m} ({maze.corridor_cells} corridor cells); "
+          f"simulator at real-time factor {args.rtf:g}, lockstep {args.lockstep:g} s; limits "
+          f"{time_limit_s:g} s simulated, {wall_timeout_s:g} s wall", flush=True)
     settings = CrossingSettings(real_time_factor=args.rtf, lockstep_timeout_s=args.lockstep,
-                                time_limit_s=time_limit_s, log_dir=args.out / "logs",
-                                overlay_params_file=overlay)
+                                time_limit_s=time_limit_s, wall_timeout_s=wall_timeout_s,
+                                log_dir=args.out / "logs", overlay_params_file=overlay)
 
     def progress(text):
         print(text, flush=True)
 
     result = DdsCrossing(maze, settings, progress=progress).run()
-    verdict = "reached the goal" if result.success else f"did not reach the goal ({result.state})"
+    verdict = ("reached the goal" if result.success
+               else f"did not reach the goal ({result.state}; ended by {result.ended_by})")
     figure = crossing_figure(result, maze, args.out / f"maze_seed{args.seed}.png",
                              f"maze seed {args.seed} over DDS: {verdict}\n{result.bumps} bumps, "
                              f"{result.distance_m:.1f} m, {result.time_s:.0f} s simulated")
