@@ -61,7 +61,8 @@ def crossing():
 def test_one_wall_room_crossed_through_the_node_graph(crossing):
     maze, result, lines = crossing
     detail = "\n".join(lines[-12:]) + f"\nlogs: {result.logs}"
-    assert result.state == "arrived", f"{result.state}: {result.message}\n{detail}"
+    assert result.state == "arrived", (f"{result.state}: {result.message}; ended by "
+                                       f"{result.ended_by}\n{detail}")
     assert result.success, f"true end {result.final_truth_xy} not at the goal\n{detail}"
     assert result.goal_error_m < 0.3, detail  # the navigator's goal tolerance is 0.15 m
     # It felt the wall (the straight line to the goal runs through it) and went round its end.
