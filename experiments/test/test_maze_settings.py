@@ -9,8 +9,8 @@ from ubot5_experiments.maze_experiment import (
     TIME_LIMIT_S,
     _extra_args,
     _sweep_overrides,
-    _time_limit_s,
     _trial_overrides,
+    trial_time_limit_s,
 )
 
 
@@ -59,10 +59,10 @@ def test_sweep_overrides_are_checked_against_the_sweep_config():
 
 
 def test_an_explicit_time_limit_wins_over_the_quick_and_careful_ones():
-    assert _time_limit_s(False, False, None) == TIME_LIMIT_S
-    assert _time_limit_s(True, True, None) == QUICK_TIME_LIMIT_S
-    assert _time_limit_s(False, True, None) == careful_profile.TIME_LIMIT_S
-    assert _time_limit_s(True, True, 7200.0) == 7200.0
+    assert trial_time_limit_s(False, False, None) == TIME_LIMIT_S
+    assert trial_time_limit_s(True, True, None) == QUICK_TIME_LIMIT_S
+    assert trial_time_limit_s(False, True, None) == careful_profile.TIME_LIMIT_S
+    assert trial_time_limit_s(True, True, 7200.0) == 7200.0
     assert _extra_args(["--time-limit", "7200"]).time_limit == 7200.0
     for bad in ("0", "-5", "nan", "inf"):
         with pytest.raises(SystemExit, match="--time-limit"):

@@ -196,7 +196,7 @@ def _trial_overrides(items) -> dict:
     return out
 
 
-def _time_limit_s(quick: bool, careful: bool, explicit_s: float | None) -> float:
+def trial_time_limit_s(quick: bool, careful: bool, explicit_s: float | None) -> float:
     """A trial's time limit [s]: `--time-limit`, else the quick run's, the careful
     profile's or the default."""
     if explicit_s is not None:
@@ -219,7 +219,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     jobs = max(1, min(options.jobs, 2))
     if options.jobs > 2:
         progress.log("maze: --jobs capped at 2 (shared 2-core machine)")
-    time_limit = _time_limit_s(options.quick, extra.careful, extra.time_limit)
+    time_limit = trial_time_limit_s(options.quick, extra.careful, extra.time_limit)
     seeds = [1000 * options.seed + k for k in indices]
     plots = options.plots_dir
     tasks = [(s, time_limit, str(plots), k == 0, balance, extra.navigator, extra.compliance,

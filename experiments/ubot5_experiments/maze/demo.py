@@ -49,11 +49,10 @@ def main(argv=None) -> int:
 
     maze = generate_maze(args.seed)
     from ubot5_experiments.maze import careful_profile
-    from ubot5_experiments.maze_experiment import TIME_LIMIT_S
+    from ubot5_experiments.maze_experiment import trial_time_limit_s
 
     overlay = careful_profile.overlay_path() if args.careful else None
-    time_limit_s = args.time_limit if args.time_limit is not None else (
-        careful_profile.TIME_LIMIT_S if args.careful else TIME_LIMIT_S)
+    time_limit_s = trial_time_limit_s(False, args.careful, args.time_limit)
     wall_timeout_s = (args.wall_timeout if args.wall_timeout is not None
                       else time_limit_s / MIN_REAL_TIME_FACTOR)
     print(f"[maze] seed {args.seed}: {maze.cells} x {maze.cells} cells of {maze.pitch_m:.2f} m, "
