@@ -199,3 +199,77 @@ def test_maze_crossed_through_the_nodes(probe, nodes):
         assert len(targets) > 20 and min(ys) < 0.06 and max(ys) > 0.17, (arm, len(ys))
         assert {m.header.frame_id for m in targets} == {"base_link"}
     assert probe.call(Trigger, "/navigator/stop", Trigger.Request()).success
+
+
+def _contact(probe, normal_base, stamp=None) -> ContactEvent:
+    event = ContactEvent()
+    event.header.stamp = stamp or probe.node.get_clock().now().to_msg()
+    event.header.frame_id = "base_link"
+    event.arm, event.source = "left", "deflection"
+    event.contact_point.x, event.contact_point.y, event.contact_point.z = 0.19, 0.0, 0.3
+    event.contact_normal.x, event.contact_normal.y = normal_base
+    event.force_magnitude_n = 4.0
+    return event
+
+
+def test_a_bump_on_the_border_corrects_the_odometry(probe):
+    """The robot at (-0.6, 0) m by odometry, facing -x, bumps the x_min border (its face at
+    -1.0 + 0.025 m): the contact at -0.79 m by odometry says the odometry is 0.185 m off."""
+    from geometry_msgs.msg import TransformStamped
+
+    ns = "/localizing"
+    planner = NodeProcess(ROS2, "run", "ubot5_planner", "planner_node", "--ros-args",
+                          "-r", f"__ns:={ns}", "-p", "size_x_m:=4.0", "-p", "size_y_m:=4.0",
+                          "-p", "resolution_m:=0.05", "-p", "origin_x_m:=-1.0",
+                          "-p", "origin_y_m:=-2.0", "-p", f"goal_x_m:={GOAL[0]}",
+                          "-p", f"goal_y_m:={GOAL[1]}", "-p", "border_localization:=true",
+                          log_name="planner_localizing")
+    try:
+        for msg_type, topic, qos in ((TransformStamped, "map_to_odom", LATCHED),
+                                     (OccupancyGrid, "grid", LATCHED),
+                                     (PoseArray, "goals", LATCHED), (Path, "path", RELIABLE)):
+            probe.subscribe(msg_type, f"{ns}/planner/{topic}", qos=qos)
+        start = probe.wait_for(f"{ns}/planner/map_to_odom", timeout_s=30.0)[-1]
+        assert (start.header.frame_id, start.child_frame_id) == ("map", "odom")
+        assert start.transform.translation.x == 0.0
+        assert probe.wait_for(f"{ns}/planner/grid")[-1].header.frame_id == "map"
+        odom_pub = probe.publisher(Odometry, f"{ns}/odom", 10)
+        event_pub = probe.publisher(ContactEvent, f"{ns}/contact_events", RELIABLE)
+        odom = Odometry()
+        odom.header.frame_id = "odom"
+        odom.pose.pose.position.x = -0.6
+        odom.pose.pose.orientation.z, odom.pose.pose.orientation.w = 1.0, 0.0  # yaw = pi
+        for _ in range(10):
+            odom.header.stamp = probe.node.get_clock().now().to_msg()
+            odom_pub.publish(odom)
+            time.sleep(0.1)
+        probe.clear(f"{ns}/planner/map_to_odom")
+        probe.clear(f"{ns}/planner/goals")
+        event_pub.publish(_contact(probe, (-1.0, 0.0)))  # +x in the map: the border's normal
+        moved = probe.wait_for(f"{ns}/planner/map_to_odom", timeout_s=10.0)[-1]
+        assert moved.transform.translation.x == pytest.approx(-0.185, abs=1e-6)
+        assert moved.transform.translation.y == 0.0
+        goal = probe.wait_for(f"{ns}/planner/goals")[-1]
+        assert goal.header.frame_id == "odom"
+        assert goal.poses[0].position.x == pytest.approx(GOAL[0] + 0.185, abs=1e-6)
+        odom.pose.pose.position.x = -0.3  # backed up, clear of the bump's ellipse
+        deadline = time.monotonic() + 10.0
+        path = None
+        while time.monotonic() < deadline and path is None:
+            odom.header.stamp = probe.node.get_clock().now().to_msg()
+            odom_pub.publish(odom)
+            time.sleep(0.1)
+            path = next((p for p in probe.messages(f"{ns}/planner/path")
+                         if p.poses and abs(p.poses[0].pose.position.x + 0.3) < 0.1), None)
+        assert path is not None, "no path from the backed-up pose (-0.3, 0) m in odom"
+        assert path.header.frame_id == "odom"
+        end = path.poses[-1].pose.position
+        assert math.hypot(end.x - GOAL[0] - 0.185, end.y - GOAL[1]) < 0.1
+        # a wall facing the other way (normal -x in the map) is not the border
+        probe.clear(f"{ns}/planner/map_to_odom")
+        event_pub.publish(_contact(probe, (1.0, 0.0)))
+        time.sleep(1.0)
+        assert not probe.messages(f"{ns}/planner/map_to_odom")
+        assert "bump on the border x_min" in planner.output()
+    finally:
+        planner.stop()

@@ -13,7 +13,7 @@ from ubot5_planner.arm_sweep import ArmSweepConfig
 SRC = Path(__file__).resolve().parents[2] / "ros2_ws" / "src"
 OVERLAY = SRC / "ubot5_planner" / "config" / careful_profile.FILE_NAME
 NODE_PACKAGES = {"navigator_node": "ubot5_planner", "compliance_controller_node": "ubot5_driver",
-                 "force_estimator_node": "ubot5_force"}
+                 "force_estimator_node": "ubot5_force", "planner_node": "ubot5_planner"}
 
 
 def _overlay() -> dict:
@@ -25,7 +25,8 @@ def test_the_overlay_turns_the_sweep_on_and_slows_exploring():
     assert ArmSweepConfig(**out["sweep"]).enabled
     assert out["navigator"]["explore_speed_m_s"] < 0.045  # the default's exploring speed
     assert set(out["compliance"]) == {"null_space_stiffness_nm_per_rad"}
-    assert set(out["trial_setting"]) == {"contact_on_threshold_n"}
+    assert set(out["trial_setting"]) == {"contact_on_threshold_n", "border_localization"}
+    assert out["trial_setting"]["border_localization"] is True
 
 
 def test_every_overlay_parameter_is_in_its_nodes_own_config():

@@ -102,6 +102,9 @@ def _trial(args):
                "peak_force_context": result.peak_force_context,
                "touch_episodes": result.touch_episodes,
                "odometry_error_m": result.odometry_error_m,
+               "border_corrections": result.border_corrections,
+               "localized_error_m": result.localized_error_m,
+               "border_correction_log": result.border_correction_log,
                "solve_ms_median": result.solve_ms_median, "message": result.message,
                "falls": result.falls,
                "figure": str(figure), "gif": str(gif) if gif else None}
@@ -263,6 +266,9 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "turn_stalls": int(sum(r.get("turn_stalls", 0) for r in results)),
         "bump_shrinks": int(sum(r.get("bump_shrinks", 0) for r in results)),
         "median_odometry_error_m": statistics.median(r["odometry_error_m"] for r in results),
+        "median_localized_error_m": statistics.median(
+            r.get("localized_error_m", r["odometry_error_m"]) for r in results),
+        "border_corrections": int(sum(r.get("border_corrections", 0) for r in results)),
         "median_solve_ms": statistics.median(r["solve_ms_median"] for r in results),
         "time_limit_s": time_limit, "maze_seeds": seeds, "per_trial": results,
         "mode": "balance" if balance else "drive", "careful": extra.careful,

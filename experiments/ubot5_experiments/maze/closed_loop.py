@@ -87,6 +87,9 @@ class TrialSettings:
     # moves at `sweep_equilibrium_speed_m_s` toward each new target
     sweep: dict = field(default_factory=dict)
     sweep_equilibrium_speed_m_s: float = 0.15
+    # Correct the odometry by bumps on the grid's border (planner's border_localizer, the
+    # planner node's `border_localization`); the inner face the walls' half-thickness in
+    border_localization: bool = False
 
 
 @dataclass
@@ -117,6 +120,11 @@ class TrialResult:
     touch_episodes: list = field(default_factory=list)  # end-effector contacts >= 3 N
     turn_stalls: int = 0  # turns in place that got nowhere (NavigatorConfig.turn_stall_s)
     bump_shrinks: int = 0  # no paths answered by shortening the bumps (HarmonicPlanner.plan)
+    border_corrections: int = 0  # bumps on the border that moved the map-odom offset
+    localized_error_m: float = math.nan  # |odometry + that offset - true| at the end [m]
+    # each border correction: time [s], border, miss [m], and the true position error [m]
+    # of the odometry and of the corrected pose then (scoring only)
+    border_correction_log: list = field(default_factory=list)
 
     @property
     def path_ratio(self) -> float:
@@ -277,6 +285,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
     from ubot5_driver.arm_compliance import ArmComplianceController, ComplianceConfig
     from ubot5_force.contact_detector import ContactDetector
     from ubot5_planner.arm_sweep import ArmSweep, ArmSweepConfig
+    from ubot5_planner.border_localizer import BorderLocalizer, BorderLocalizerConfig
     from ubot5_planner.navigator import Navigator, NavigatorConfig, PlannerGuide
     from ubot5_planner.occupancy_grid import GridGeometry
     from ubot5_planner.planner import HarmonicPlanner
@@ -326,7 +335,10 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         planner.set_goals([maze.goal_m])
         planner.set_start(*maze.start_m)
         config = NavigatorConfig(**settings.navigator)
-        guide = PlannerGuide(planner, smooth_heading=bool(config.smooth_heading))
+        localizer = (BorderLocalizer(geometry, BorderLocalizerConfig(
+            border_inset_m=maze.thickness_m / 2)) if settings.border_localization else None)
+        guide = PlannerGuide(planner, smooth_heading=bool(config.smooth_heading),
+                             localizer=localizer)
         navigator = Navigator(guide, config)
         truth = TruthRecorder(sim)
         odometry = sim.odometry
@@ -348,6 +360,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         nav_every = max(1, int(round(SAMPLE_RATE_HZ / settings.navigator_rate_hz)))
         control_every = max(1, int(round(SAMPLE_RATE_HZ / settings.control_rate_hz)))
         odom_path = [pose()[:2]]
+        correction_log = []
         snapshots = []
         next_snapshot = 0.0
         k = 0
@@ -372,6 +385,10 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                                          arm)
             if k % nav_every == 0:
                 out = navigator.update(now, pose())
+                if localizer is not None and len(localizer.corrections) > len(correction_log):
+                    correction_log += _correction_entries(
+                        localizer.corrections[len(correction_log):], now, pose(),
+                        guide.pose_in_map(pose()), truth.path[-1])
                 base.command_twist(out.linear_m_s, out.angular_rad_s)
                 if out.replanned and settings.rearm_detector:
                     for arm in arms:
@@ -386,8 +403,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                 if navigator.state in ("arrived", "no_path", "stopped", "error"):
                     break
                 if now >= next_snapshot:
-                    snapshots.append((now, pose(), planner.grid.labels.copy(),
-                                      guide.path_m.copy(), truth.path[-1]))
+                    snapshots.append((now, guide.pose_in_map(pose()), planner.grid.labels.copy(),
+                                      guide.path_map_m.copy(), truth.path[-1]))
                     next_snapshot = now + settings.snapshot_period_s
                 if progress is not None and k % (nav_every * 250) == 0:
                     progress(now, navigator.state, navigator.stats.bumps)
@@ -406,8 +423,9 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         driven = float(np.sum(np.linalg.norm(np.diff(true_xy, axis=0), axis=1)))
         odo = np.array(pose()[:2])
         solves = guide.solve_times_s
-        snapshots.append((sim.time_s - t0, pose(), planner.grid.labels.copy(),
-                          guide.path_m.copy(), truth.path[-1]))
+        snapshots.append((sim.time_s - t0, guide.pose_in_map(pose()),
+                          planner.grid.labels.copy(),
+                          guide.path_map_m.copy(), truth.path[-1]))
         return TrialResult(
             seed=seed, success=bool(success) and not base.fallen,
             state=("fallen" if base.fallen else "leaning on a wall" if base.leaning
@@ -415,6 +433,10 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             time_s=sim.time_s - t0, driven_m=driven, shortest_m=shortest_path_m(maze),
             bumps=navigator.stats.bumps, turn_stalls=navigator.stats.turn_stalls,
             bump_shrinks=planner.bump_shrinks,
+            border_corrections=len(localizer.corrections) if localizer else 0,
+            border_correction_log=correction_log,
+            localized_error_m=float(np.linalg.norm(
+                np.array(guide.pose_in_map(pose())[:2]) - final)),
             body_collisions=truth.collision_events,
             body_collision_links=sorted(truth.collision_links),
             body_collision_episodes=truth.episodes,
@@ -425,10 +447,20 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             odometry_error_m=float(np.linalg.norm(odo - final)),
             solve_ms_median=float(np.median(solves) * 1e3) if solves else math.nan,
             truth_path=true_xy, odom_path=np.array(odom_path), snapshots=snapshots,
-            labels=planner.grid.labels.copy(), final_path=guide.path_m.copy(),
+            labels=planner.grid.labels.copy(), final_path=guide.path_map_m.copy(),
             message=navigator.message)
     finally:
         sim.close()
+
+
+def _correction_entries(corrections, now_s, pose_odom, pose_map, true_xy) -> list[dict]:
+    true_xy = np.asarray(true_xy, dtype=float)[:2]
+    return [{"time_s": round(now_s, 2), "border": c.border, "miss_m": round(c.miss_m, 4),
+             "odometry_error_m": round(float(np.linalg.norm(np.asarray(pose_odom[:2])
+                                                            - true_xy)), 4),
+             "corrected_error_m": round(float(np.linalg.norm(np.asarray(pose_map[:2])
+                                                             - true_xy)), 4)}
+            for c in corrections]
 
 
 class _DriveBase:

@@ -197,6 +197,7 @@ class DdsCrossing:
                     + ["-p", "use_sim_time:=true", "-p", "contact_sources:=deflection,stall",
                        "-p", f"size_x_m:={size}",
                        "-p", f"size_y_m:={size}", "-p", f"resolution_m:={size / s.grid_cells}",
+                       "-p", f"border_inset_m:={maze.thickness_m / 2}",
                        "-p", f"origin_x_m:={maze.origin_m[0]}",
                        "-p", f"origin_y_m:={maze.origin_m[1]}"])
         navigator = (node + ["ubot5_planner", "navigator_node"]

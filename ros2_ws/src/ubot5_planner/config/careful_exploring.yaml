@@ -23,3 +23,7 @@ compliance_controller_node:
 force_estimator_node:
   ros__parameters:
     contact_on_threshold_n: 5.0  # the sweep's own lag reads as ~3 N [N]
+planner_node:
+  ros__parameters:
+    border_localization: true  # bumps on the grid's border correct the odometry: the
+                               # crossings are long enough to drift (maze 0: 0.28 m)

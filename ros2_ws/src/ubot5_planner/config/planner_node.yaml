@@ -7,7 +7,11 @@ planner_node:
     resolution_m: 0.0666666667 # ... of 75 x 75 cells [m]
     origin_x_m: -2.5           # lower-left corner in the grid frame [m]
     origin_y_m: -2.5
-    grid_frame_id: odom
+    grid_frame_id: odom        # odometry and paths (and the grid without border_localization)
+    map_frame_id: map          # the grid with border_localization
+    border_localization: false # bumps on the grid's border correct the odometry
+    border_inset_m: 0.025      # border walls' inner face inside the grid's edge [m]
+    border_match_distance_m: 0.3  # a bump this close to that face is on the border [m]
     base_frame_id: base_link
     footprint_radius_m: 0.27   # bump ellipse: semi-minor axis (dilation) [m]
     patch_half_length_m: 0.25  # ... semi-major = this + footprint radius [m]

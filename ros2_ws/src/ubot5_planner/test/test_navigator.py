@@ -727,3 +727,48 @@ def test_heading_is_continuous_across_cell_centre_and_edge_lines():
         jumps.append(abs(math.degrees(math.remainder(a - b, 2 * math.pi))))
     assert len(jumps) > 150
     assert max(jumps) < 5.0
+
+
+def test_a_bump_on_the_border_corrects_drifted_odometry_and_the_goal_is_reached():
+    """Odometry 0.25 m off in x; the goal 0.275 m from the x_min border's face. Driving there by
+    odometry the left sphere meets the border; the localizer takes the 0.25 m out, the path
+    comes back in the odom frame, and the true robot ends at the goal."""
+    from ubot5_planner.border_localizer import BorderLocalizer
+
+    planner = HarmonicPlanner()  # 5 m x 5 m from (-2.5, -2.5); the x_min face at -2.475 m
+    goal = (-2.2, 0.0)
+    planner.set_goals([goal])
+    planner.set_start(0.0, 0.0)
+    localizer = BorderLocalizer(planner.geometry)
+    guide = PlannerGuide(planner, localizer=localizer)
+    nav = Navigator(guide, NavigatorConfig(**ONE_SPEED))
+    robot = Kinematic(yaw=math.pi)
+    drift = np.array([0.25, 0.0])
+
+    def odometry():
+        return [robot.pose[0] + drift[0], robot.pose[1] + drift[1], robot.pose[2]]
+
+    contacts = []
+
+    def border(t, robot, nav):
+        ee_x = robot.pose[0] + 0.19 * math.cos(robot.pose[2])
+        if ee_x <= -2.475 and not contacts:
+            robot.pose[0] = -2.475 - 0.19 * math.cos(robot.pose[2])  # held by the wall
+            contacts.append(t)
+            nav.on_contact([0.19, 0.0, 0.3], [-1.0, 0.0, 0.0], odometry(), "left")
+
+    class Drifting:  # the navigator sees the odometry, the wall the true pose
+        pose = property(lambda self: odometry())
+
+        def move(self, v, w, dt):
+            robot.move(v, w, dt)
+
+    nav.start(0.0, odometry())
+    _run(nav, Drifting(), 120.0, on_step=lambda t, _, n: border(t, robot, n))
+    assert contacts, ("the sphere never met the border", nav.state, robot.pose)
+    assert [c.border for c in localizer.corrections] == ["x_min"]
+    assert localizer.offset_m[0] == pytest.approx(-0.25, abs=0.01)
+    assert nav.state == "arrived"
+    assert math.hypot(robot.pose[0] - goal[0], robot.pose[1] - goal[1]) < 0.2
+    np.testing.assert_allclose(guide.pose_in_map(odometry())[:2], robot.pose[:2], atol=0.01)
+    assert guide.path_m.size == 0 or np.linalg.norm(guide.path_m[0] - odometry()[:2]) < 0.2

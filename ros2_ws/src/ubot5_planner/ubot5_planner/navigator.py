@@ -49,6 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 from ubot5_force.contact_detector import END_EFFECTOR_RADIUS_M
 
+from ubot5_planner.border_localizer import BorderLocalizer, LocalizerError
 from ubot5_planner.bump_obstacles import BumpError, contact_in_grid_frame
 from ubot5_planner.planner import HarmonicPlanner
 from ubot5_planner.potential_field import NoPathError
@@ -189,22 +190,32 @@ class NavigatorStats:
 
 
 class PlannerGuide:
-    """Directions from an in-process HarmonicPlanner."""
+    """Directions from an in-process HarmonicPlanner. With a `localizer` the planner's grid
+    is the map frame and the navigator's poses are odometry: positions go into the map with
+    the localizer's offset, bumps on the border move that offset (`border_localizer`), and
+    `path_m` comes back in the odom frame (`path_map_m`: the same in the grid's)."""
 
     def __init__(self, planner: HarmonicPlanner, goal_tolerance_m: float = 0.15,
-                 smooth_heading: bool = True):
+                 smooth_heading: bool = True, localizer: BorderLocalizer | None = None):
         self.planner = planner
         self.goal_tolerance_m = goal_tolerance_m
         self.smooth_heading = smooth_heading
+        self.localizer = localizer
         self.path_m = np.zeros((0, 2))
+        self.path_map_m = np.zeros((0, 2))
         self.solve_times_s: list[float] = []
         self.last_message = ""
+
+    def pose_in_map(self, pose_odom):
+        """(x, y, yaw) in the planner's grid frame from the navigator's odometry pose."""
+        return pose_odom if self.localizer is None else self.localizer.pose_in_map(pose_odom)
 
     def heading(self, x_m: float, y_m: float) -> float:
         """Descent heading [rad] at a position: with `smooth_heading` continuous in it
         (`PotentialField.smooth_descent_direction`), else the bilinear interpolation's own;
         raises NoPathError."""
         field = self.planner.field()
+        x_m, y_m, _ = self.pose_in_map((x_m, y_m, 0.0))
         if self.smooth_heading:
             return field.smooth_descent_direction(x_m, y_m).heading_rad
         return field.descent_direction(x_m, y_m).heading_rad
@@ -213,23 +224,31 @@ class PlannerGuide:
         inserted = 0
         for contact in contacts:
             try:
+                if self.localizer is not None:
+                    point, normal = contact_in_grid_frame(
+                        contact.point_base_m, contact.normal_base, *self.pose_in_map(contact.pose))
+                    self.localizer.observe(point, normal)
                 self.planner.insert_contact(contact.point_base_m, contact.normal_base,
-                                            contact.pose)
+                                            self.pose_in_map(contact.pose))
                 inserted += 1
-            except BumpError as exc:
+            except (BumpError, LocalizerError) as exc:
                 self.last_message = f"contact not inserted: {exc}"
         return inserted
 
     def replan(self, now_s: float, pose) -> bool | None:
         """True: a path from here; False: no path; None: not ready yet."""
-        plan = self.planner.plan(pose[0], pose[1])
+        x_m, y_m, _ = self.pose_in_map(pose)
+        plan = self.planner.plan(x_m, y_m)
         field = self.planner.field()
         self.solve_times_s.append(self.planner.last_solve_s)
-        self.path_m = plan.path_m
+        self.path_map_m = plan.path_m
+        self.path_m = (plan.path_m if self.localizer is None
+                       else self.localizer.points_in_odom(plan.path_m))
         self.last_message = plan.message
-        return not plan.no_path and field.reachable_from(pose[0], pose[1])
+        return not plan.no_path and field.reachable_from(x_m, y_m)
 
     def at_goal(self, x_m: float, y_m: float) -> bool:
+        x_m, y_m, _ = self.pose_in_map((x_m, y_m, 0.0))
         if self.planner.field().at_goal(x_m, y_m):
             return True
         tol = self.goal_tolerance_m

@@ -14,6 +14,13 @@ Topics (relative names):
        re-plan and at `path_rate_hz`; empty when there is no path
   out  planner/start      geometry_msgs/PointStamped (transient local)
   out  planner/goals      geometry_msgs/PoseArray (transient local)
+  out  planner/map_to_odom  geometry_msgs/TransformStamped (transient local), with
+       `border_localization` only: the pose of `grid_frame_id` (odometry) in `map_frame_id`
+With `border_localization` the grid is in `map_frame_id` (REP 105 `map`): bumps on the grid's
+border correct the odometry (`border_localizer`). Contacts and odometry go into the map with
+that correction; the grid, potential and start are published in `map_frame_id`, the path and
+the goals in `grid_frame_id`, which the navigator follows by odometry (goals re-published on
+each correction).
 Services: planner/set_start (SetStart), planner/set_goals (SetGoals), planner/configure_grid
 (ConfigureGrid), planner/reset (std_srvs/Trigger: forget sensed obstacles).
 """
@@ -26,7 +33,7 @@ import math
 import time
 
 import numpy as np
-from geometry_msgs.msg import Point, PointStamped, Pose, PoseArray, PoseStamped
+from geometry_msgs.msg import Point, PointStamped, Pose, PoseArray, PoseStamped, TransformStamped
 from nav_msgs.msg import OccupancyGrid as OccupancyGridMsg
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
@@ -39,7 +46,8 @@ from ubot5_node_support.log_throttle import KeyedThrottle
 from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import ParameterRangeError, declare_described
 
-from ubot5_planner.bump_obstacles import BumpError, EllipseSizing
+from ubot5_planner.border_localizer import BorderLocalizer, BorderLocalizerConfig, LocalizerError
+from ubot5_planner.bump_obstacles import BumpError, EllipseSizing, contact_in_grid_frame
 from ubot5_planner.contact_sources import ContactSources
 from ubot5_planner.harmonic_solver import SolverError
 from ubot5_planner.occupancy_grid import GridError, GridGeometry
@@ -77,16 +85,24 @@ class PlannerNode(Node):
             no_path_patch = p["no_path_patch_half_length_m"]
             self.planner = HarmonicPlanner(geometry, sizing,
                                            no_path_patch if no_path_patch >= 0 else None)
-        except (GridError, BumpError) as exc:
+            self._localizer_config = BorderLocalizerConfig(
+                border_inset_m=p["border_inset_m"],
+                match_distance_m=p["border_match_distance_m"])
+        except (GridError, BumpError, LocalizerError) as exc:
             raise ParameterValueError(str(exc)) from exc
         self._throttle = KeyedThrottle(2.0)
         self._poses: list[tuple[float, tuple[float, float, float]]] = []
         self._frame = p["grid_frame_id"]
+        self._localizer = (BorderLocalizer(geometry, self._localizer_config)
+                           if p["border_localization"] else None)
+        self._map_frame = p["map_frame_id"] if self._localizer else self._frame
         self._grid_pub = self.create_publisher(OccupancyGridMsg, "planner/grid", LATCHED_QOS)
         self._potential_pub = self.create_publisher(Image, "planner/potential", LATCHED_QOS)
         self._path_pub = self.create_publisher(Path, "planner/path", PATH_QOS)
         self._start_pub = self.create_publisher(PointStamped, "planner/start", LATCHED_QOS)
         self._goals_pub = self.create_publisher(PoseArray, "planner/goals", LATCHED_QOS)
+        self._map_to_odom_pub = (self.create_publisher(
+            TransformStamped, "planner/map_to_odom", LATCHED_QOS) if self._localizer else None)
         self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data)
         self.create_subscription(ContactEvent, "contact_events", self._on_contact, EVENT_QOS)
         self.create_service(SetStart, "planner/set_start", self._set_start)
@@ -101,9 +117,13 @@ class PlannerNode(Node):
         if p["path_rate_hz"] > 0:
             self.create_timer(1.0 / p["path_rate_hz"], self._publish_path)
         self._publish_maps()
+        self._publish_map_to_odom()
         self.get_logger().info(
             f"planner up: {geometry.nx} x {geometry.ny} cells of {geometry.resolution_m:.3f} m "
-            f"in {self._frame}, ellipses {sizing.semi_major_m:.2f} x {sizing.semi_minor_m:.2f} m")
+            f"in {self._map_frame}, ellipses {sizing.semi_major_m:.2f} x "
+            f"{sizing.semi_minor_m:.2f} m"
+            + (f", odometry corrected by bumps on the border ({self._map_frame} to "
+               f"{self._frame})" if self._localizer else ""))
 
     def _declare_parameters(self) -> dict:
         declare = functools.partial(declare_described, self, read_only=True)
@@ -116,7 +136,21 @@ class PlannerNode(Node):
             "origin_y_m": declare("origin_y_m", -2.5, "y of the lower-left corner [m]",
                                   -1e6, 1e6),
             "grid_frame_id": declare("grid_frame_id", "odom",
-                                     "frame of the grid, odometry and paths (REP 105)"),
+                                     "frame of the odometry and paths, and of the grid "
+                                     "without border_localization (REP 105)"),
+            "map_frame_id": declare("map_frame_id", "map",
+                                    "frame of the grid with border_localization (REP 105)"),
+            "border_localization": declare(
+                "border_localization", False,
+                "correct the odometry by bumps on the grid's border (the maze's outer walls "
+                "on the grid's edges): the grid in map_frame_id, planner/map_to_odom"),
+            "border_inset_m": declare("border_inset_m", 0.025,
+                                      "the border walls' inner face inside the grid's edge "
+                                      "(their half-thickness) [m]", 0.0, 10.0),
+            "border_match_distance_m": declare(
+                "border_match_distance_m", 0.3,
+                "a bump this close to the border's inner face (normal within 25 deg of "
+                "the face's) counts as on it [m]", 0.001, 10.0),
             "base_frame_id": declare("base_frame_id", "base_link",
                                      "frame of contact events (REP 105)"),
             "footprint_radius_m": declare("footprint_radius_m", 0.27,
@@ -192,13 +226,29 @@ class PlannerNode(Node):
         point = [msg.contact_point.x, msg.contact_point.y, msg.contact_point.z]
         normal = [msg.contact_normal.x, msg.contact_normal.y, msg.contact_normal.z]
         try:
-            added = self.planner.insert_contact(point, normal, pose)
-        except BumpError as exc:
+            if self._localizer is not None:
+                self._localize(point, normal, pose)
+            added = self.planner.insert_contact(point, normal, self._in_map(pose))
+        except (BumpError, LocalizerError) as exc:
             self._warn("bump", f"contact not inserted: {exc}")
             return
         self.get_logger().info(f"{msg.arm} {msg.source} contact: ellipse inserted ({added} "
                                "cells)")
         self._changed()
+
+    def _in_map(self, pose_odom):
+        return pose_odom if self._localizer is None else self._localizer.pose_in_map(pose_odom)
+
+    def _localize(self, point_base, normal_base, pose_odom) -> None:
+        point, normal = contact_in_grid_frame(point_base, normal_base, *self._in_map(pose_odom))
+        correction = self._localizer.observe(point, normal)
+        if correction is None:
+            return
+        offset = self._localizer.offset_m
+        self.get_logger().info(
+            f"bump on the border {correction.border}, {correction.miss_m:+.3f} m off its face: "
+            f"{self._frame} at ({offset[0]:+.3f}, {offset[1]:+.3f}) m in {self._map_frame}")
+        self._publish_map_to_odom()
 
     # -- services --------------------------------------------------------------------------
     def _set_start(self, request, response):
@@ -232,6 +282,10 @@ class PlannerNode(Node):
             response.success, response.message = False, str(exc)
             return response
         dropped = self.planner.configure(geometry)
+        if self._localizer is not None:
+            offset = self._localizer.offset_m
+            self._localizer = BorderLocalizer(geometry, self._localizer_config)
+            self._localizer.offset_m = offset
         response.success = True
         response.message = f"grid {geometry.nx} x {geometry.ny}" + (
             f"; dropped {', '.join(dropped)}" if dropped else "")
@@ -249,9 +303,21 @@ class PlannerNode(Node):
         self._publish_maps()
         self._publish_path()
 
-    def _header(self, msg) -> None:
+    def _header(self, msg, frame_id: str | None = None) -> None:
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = self._frame
+        msg.header.frame_id = frame_id or self._map_frame
+
+    def _publish_map_to_odom(self) -> None:
+        if self._localizer is None:
+            return
+        msg = TransformStamped()
+        self._header(msg)
+        msg.child_frame_id = self._frame
+        msg.transform.translation.x, msg.transform.translation.y = (
+            float(v) for v in self._localizer.offset_m)
+        msg.transform.rotation.w = 1.0
+        self._map_to_odom_pub.publish(msg)
+        self._publish_goals()
 
     def _publish_maps(self) -> None:
         g = self.planner.geometry
@@ -269,14 +335,7 @@ class PlannerNode(Node):
         if self.planner.grid.start_m is not None:
             start.point.x, start.point.y = self.planner.grid.start_m
             self._start_pub.publish(start)
-        goals = PoseArray()
-        self._header(goals)
-        for x, y in self.planner.grid.goals_m:
-            pose = Pose()
-            pose.position.x, pose.position.y = x, y
-            pose.orientation.w = 1.0
-            goals.poses.append(pose)
-        self._goals_pub.publish(goals)
+        self._publish_goals()
         if not self.planner.grid.goals_m:
             return
         try:
@@ -294,10 +353,24 @@ class PlannerNode(Node):
         image.data = values.tobytes()
         self._potential_pub.publish(image)
 
+    def _publish_goals(self) -> None:
+        """In the odometry's frame, as the navigator checks arrival by odometry."""
+        goals = PoseArray()
+        self._header(goals, self._frame)
+        goals_m = np.asarray(self.planner.grid.goals_m, dtype=float).reshape(-1, 2)
+        if self._localizer is not None:
+            goals_m = self._localizer.points_in_odom(goals_m)
+        for x, y in goals_m:
+            pose = Pose()
+            pose.position.x, pose.position.y = float(x), float(y)
+            pose.orientation.w = 1.0
+            goals.poses.append(pose)
+        self._goals_pub.publish(goals)
+
     def _publish_path(self) -> None:
         if not self.planner.grid.goals_m or not self._poses:
             return
-        x, y, _ = self._poses[-1][1]
+        x, y, _ = self._in_map(self._poses[-1][1])
         try:
             shrinks = self.planner.bump_shrinks
             start, start_cpu = time.perf_counter(), time.process_time()
@@ -308,8 +381,10 @@ class PlannerNode(Node):
             self._warn("plan", f"no plan: {exc}")
             return
         msg = Path()
-        self._header(msg)
-        for px, py in plan.path_m:
+        self._header(msg, self._frame)
+        path_m = (plan.path_m if self._localizer is None
+                  else self._localizer.points_in_odom(plan.path_m))
+        for px, py in path_m:
             pose = PoseStamped()
             pose.header = msg.header
             pose.pose.position = Point(x=float(px), y=float(py), z=0.0)
