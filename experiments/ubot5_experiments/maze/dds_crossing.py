@@ -78,7 +78,7 @@ class CrossingResult:
     truth_path: np.ndarray
     odom_path: np.ndarray
     labels: np.ndarray | None
-    final_path: np.ndarray | None
+    final_path: np.ndarray | None  # the last streamline, in the grid's frame
     log10_phi: np.ndarray | None  # the last planner/potential image
     final_truth_xy: tuple[float, float]
     goal_error_m: float
@@ -90,6 +90,9 @@ class CrossingResult:
     # force_n, deflection_m and wall_distance_m (the sensed point from the true walls, by the
     # true base pose: maze/scoring.contact_wall_distance_m; evaluation only)
     contacts: list = field(default_factory=list)
+    # the last planner/map_to_odom (the planner's border localization): odom's origin in the
+    # grid's frame [m]; (0, 0) without it
+    map_to_odom_m: tuple[float, float] = (0.0, 0.0)
 
     def false_contacts(self, sources=("deflection", "force"),
                        beyond_m: float = FALSE_CONTACT_M) -> list:
@@ -155,6 +158,7 @@ class DdsCrossing:
         self._status = None
         self._grid = None
         self._path = None
+        self._map_to_odom_m = (0.0, 0.0)
         self._potential = None
         self._joints = None
         self._compliance: dict[str, float] = {}
@@ -222,7 +226,7 @@ class DdsCrossing:
     # -- ROS side --------------------------------------------------------------------------
     def _make_node(self):
         import rclpy
-        from geometry_msgs.msg import Point
+        from geometry_msgs.msg import Point, TransformStamped
         from nav_msgs.msg import OccupancyGrid, Odometry
         from nav_msgs.msg import Path as PathMsg
         from rclpy.executors import SingleThreadedExecutor
@@ -249,6 +253,8 @@ class DdsCrossing:
         n.create_subscription(OccupancyGrid, "/planner/grid", self._on_grid, latched)
         n.create_subscription(PathMsg, "/planner/path", self._on_path, reliable)
         n.create_subscription(Image, "/planner/potential", self._on_potential, latched)
+        n.create_subscription(TransformStamped, "/planner/map_to_odom", self._on_map_to_odom,
+                              latched)
         n.create_subscription(JointState, "/joint_states", self._on_joints,
                               qos_profile_sensor_data)
         n.create_subscription(ContactEvent, "/contact_events", self._on_contact,
@@ -295,6 +301,10 @@ class DdsCrossing:
     def _on_path(self, msg) -> None:
         with self._lock:
             self._path = np.array([(q.pose.position.x, q.pose.position.y) for q in msg.poses])
+
+    def _on_map_to_odom(self, msg) -> None:
+        with self._lock:
+            self._map_to_odom_m = (msg.transform.translation.x, msg.transform.translation.y)
 
     def _on_potential(self, msg) -> None:
         values = np.frombuffer(bytes(msg.data), dtype=np.float32)
@@ -447,6 +457,7 @@ class DdsCrossing:
         with self._lock:
             status, grid, path, potential = (self._status, self._grid, self._path,
                                              self._potential)
+            map_to_odom = self._map_to_odom_m
             truth, odom = np.array(self._truth), np.array(self._odom)
             now = self._sim_time_s - t0
             contacts = list(self._contacts)
@@ -469,11 +480,12 @@ class DdsCrossing:
             success=bool(success), state=state, message=status.message if status else "",
             time_s=now, bumps=status.bumps if status else 0,
             distance_m=status.distance_m if status else 0.0, truth_path=truth, odom_path=odom,
-            labels=labels, final_path=path, log10_phi=potential, final_truth_xy=final,
+            labels=labels, final_path=None if path is None else path + np.asarray(map_to_odom),
+            log10_phi=potential, final_truth_xy=final,
             goal_error_m=math.dist(final, maze.goal_m),
             wall_time_s=time.monotonic() - wall_start, ended_by=ended_by,
             logs={name: str(proc.log_path) for name, proc in self._procs.items()},
-            contacts=contacts)
+            contacts=contacts, map_to_odom_m=map_to_odom)
 
 
 def crossing_figure(result: CrossingResult, maze, path: Path, title: str) -> Path:

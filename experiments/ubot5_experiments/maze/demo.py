@@ -76,6 +76,10 @@ def main(argv=None) -> int:
           f"{result.bumps} bumps, {result.distance_m:.2f} m by odometry, true end "
           f"({result.final_truth_xy[0]:+.2f}, {result.final_truth_xy[1]:+.2f}) m, "
           f"{result.goal_error_m:.2f} m from the goal; {result.message}")
+    if any(result.map_to_odom_m):
+        print("[maze] the planner's border localization moved odom to "
+              f"({result.map_to_odom_m[0]:+.3f}, {result.map_to_odom_m[1]:+.3f}) m in the grid's "
+              "frame", flush=True)
     contacts = args.out / f"maze_seed{args.seed}_contacts.json"
     contacts.write_text(json.dumps(result.contacts, indent=1))
     print(f"[maze] {contact_summary(result)} (each: {contacts})")
