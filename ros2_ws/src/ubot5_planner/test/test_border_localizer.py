@@ -93,3 +93,14 @@ def test_settings_out_of_their_domain_are_refused(changes):
 def test_bad_contacts_raise_a_domain_error(point, normal):
     with pytest.raises(LocalizerError):
         localizer().observe(point, normal)
+
+
+def test_a_base_frame_contact_goes_into_the_map_with_the_offset_before_it_is_observed():
+    """Facing -x at (0.0, 1.0) m by odometry, offset already -0.1 m in x: the sphere's contact
+    0.19 m ahead lies at -0.29 m in the map, 0.185 m inside the x_min face (-0.475 m)."""
+    loc = localizer()
+    loc.offset_m = np.array([-0.1, 0.0])
+    correction = loc.observe_contact([0.19, 0.0, 0.3], [-1.0, 0.0, 0.0], (0.0, 1.0, math.pi))
+    assert correction.border == "x_min"
+    assert correction.miss_m == pytest.approx(-0.185)
+    np.testing.assert_allclose(loc.offset_m, [-0.285, 0.0], atol=1e-12)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ubot5_planner.bump_obstacles import contact_in_grid_frame
 from ubot5_planner.occupancy_grid import GridGeometry
 
 
@@ -93,6 +94,14 @@ class BorderLocalizer:
     def points_in_odom(self, points_map_m: np.ndarray) -> np.ndarray:
         """N x 2 points [m] from the map frame into the odom frame."""
         return np.asarray(points_map_m, dtype=float).reshape(-1, 2) - self.offset_m
+
+    def observe_contact(self, contact_point_base_m, contact_normal_base,
+                        pose_odom) -> BorderCorrection | None:
+        """`observe` of a contact in the base frame (ContactEvent's point [m] and normal)
+        sensed at an odometry pose; raises BumpError where the planner could not place it."""
+        point, normal = contact_in_grid_frame(contact_point_base_m, contact_normal_base,
+                                              *self.pose_in_map(pose_odom))
+        return self.observe(point, normal)
 
     def observe(self, point_map_m, normal_map) -> BorderCorrection | None:
         """A contact point (x, y) [m] and planar normal in the map frame, as taken with the

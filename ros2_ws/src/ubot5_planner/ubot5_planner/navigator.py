@@ -225,9 +225,8 @@ class PlannerGuide:
         for contact in contacts:
             try:
                 if self.localizer is not None:
-                    point, normal = contact_in_grid_frame(
-                        contact.point_base_m, contact.normal_base, *self.pose_in_map(contact.pose))
-                    self.localizer.observe(point, normal)
+                    self.localizer.observe_contact(contact.point_base_m, contact.normal_base,
+                                                   contact.pose)
                 self.planner.insert_contact(contact.point_base_m, contact.normal_base,
                                             self.pose_in_map(contact.pose))
                 inserted += 1

@@ -47,7 +47,7 @@ from ubot5_node_support.node_main import run_node
 from ubot5_node_support.parameters import ParameterRangeError, declare_described
 
 from ubot5_planner.border_localizer import BorderLocalizer, BorderLocalizerConfig, LocalizerError
-from ubot5_planner.bump_obstacles import BumpError, EllipseSizing, contact_in_grid_frame
+from ubot5_planner.bump_obstacles import BumpError, EllipseSizing
 from ubot5_planner.contact_sources import ContactSources
 from ubot5_planner.harmonic_solver import SolverError
 from ubot5_planner.occupancy_grid import GridError, GridGeometry
@@ -240,8 +240,7 @@ class PlannerNode(Node):
         return pose_odom if self._localizer is None else self._localizer.pose_in_map(pose_odom)
 
     def _localize(self, point_base, normal_base, pose_odom) -> None:
-        point, normal = contact_in_grid_frame(point_base, normal_base, *self._in_map(pose_odom))
-        correction = self._localizer.observe(point, normal)
+        correction = self._localizer.observe_contact(point_base, normal_base, pose_odom)
         if correction is None:
             return
         offset = self._localizer.offset_m
