@@ -300,7 +300,8 @@ class DdsCrossing:
 
     def _on_path(self, msg) -> None:
         with self._lock:
-            self._path = np.array([(q.pose.position.x, q.pose.position.y) for q in msg.poses])
+            self._path = np.array([(q.pose.position.x, q.pose.position.y)
+                                   for q in msg.poses]).reshape(-1, 2)
 
     def _on_map_to_odom(self, msg) -> None:
         with self._lock:
