@@ -87,8 +87,8 @@ class TrialSettings:
     # moves at `sweep_equilibrium_speed_m_s` toward each new target
     sweep: dict = field(default_factory=dict)
     sweep_equilibrium_speed_m_s: float = 0.15
-    # Correct the odometry by bumps on the grid's border (planner's border_localizer, the
-    # planner node's `border_localization`); the inner face the walls' half-thickness in
+    # Correct the odometry by bumps on the grid's border (the planner's border_localizer, the
+    # planner node's `border_localization`), its inner face the maze walls' half-thickness in
     border_localization: bool = False
 
 
