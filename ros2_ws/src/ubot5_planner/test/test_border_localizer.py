@@ -104,3 +104,12 @@ def test_a_base_frame_contact_goes_into_the_map_with_the_offset_before_it_is_obs
     assert correction.border == "x_min"
     assert correction.miss_m == pytest.approx(-0.185)
     np.testing.assert_allclose(loc.offset_m, [-0.285, 0.0], atol=1e-12)
+
+
+def test_a_new_grid_moves_the_borders_and_keeps_the_offset():
+    loc = localizer()
+    loc.observe((-0.5 + INSET + 0.1, 0.0), (1.0, 0.0))
+    loc.set_geometry(GridGeometry(4.0, 4.0, 0.05, -1.0, -2.0))  # x_min face now at -0.975 m
+    np.testing.assert_allclose(loc.offset_m, [-0.1, 0.0])
+    assert loc.observe((-0.5 + INSET + 0.1, 0.0), (1.0, 0.0)) is None  # 0.6 m from the face
+    assert loc.observe((-1.0 + INSET + 0.05, 0.0), (1.0, 0.0)).border == "x_min"

@@ -72,9 +72,13 @@ class BorderLocalizer:
 
     def __init__(self, geometry: GridGeometry, config: BorderLocalizerConfig | None = None):
         self.config = config or BorderLocalizerConfig()
-        self.geometry = geometry
         self.offset_m = np.zeros(2)
         self.corrections: list[BorderCorrection] = []
+        self.set_geometry(geometry)
+
+    def set_geometry(self, geometry: GridGeometry) -> None:
+        """A new grid extent (its borders); the offset stays."""
+        self.geometry = geometry
         g, inset = geometry, self.config.border_inset_m
         # (name, axis, inner face coordinate, inward normal sign along that axis)
         self._borders = (("x_min", 0, g.origin_x_m + inset, 1.0),

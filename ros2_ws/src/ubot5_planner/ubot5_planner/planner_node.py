@@ -85,7 +85,7 @@ class PlannerNode(Node):
             no_path_patch = p["no_path_patch_half_length_m"]
             self.planner = HarmonicPlanner(geometry, sizing,
                                            no_path_patch if no_path_patch >= 0 else None)
-            self._localizer_config = BorderLocalizerConfig(
+            localizer_config = BorderLocalizerConfig(
                 border_inset_m=p["border_inset_m"],
                 match_distance_m=p["border_match_distance_m"])
         except (GridError, BumpError, LocalizerError) as exc:
@@ -93,7 +93,7 @@ class PlannerNode(Node):
         self._throttle = KeyedThrottle(2.0)
         self._poses: list[tuple[float, tuple[float, float, float]]] = []
         self._frame = p["grid_frame_id"]
-        self._localizer = (BorderLocalizer(geometry, self._localizer_config)
+        self._localizer = (BorderLocalizer(geometry, localizer_config)
                            if p["border_localization"] else None)
         self._map_frame = p["map_frame_id"] if self._localizer else self._frame
         self._grid_pub = self.create_publisher(OccupancyGridMsg, "planner/grid", LATCHED_QOS)
@@ -282,9 +282,7 @@ class PlannerNode(Node):
             return response
         dropped = self.planner.configure(geometry)
         if self._localizer is not None:
-            offset = self._localizer.offset_m
-            self._localizer = BorderLocalizer(geometry, self._localizer_config)
-            self._localizer.offset_m = offset
+            self._localizer.set_geometry(geometry)
         response.success = True
         response.message = f"grid {geometry.nx} x {geometry.ny}" + (
             f"; dropped {', '.join(dropped)}" if dropped else "")
@@ -316,7 +314,6 @@ class PlannerNode(Node):
             float(v) for v in self._localizer.offset_m)
         msg.transform.rotation.w = 1.0
         self._map_to_odom_pub.publish(msg)
-        self._publish_goals()
 
     def _publish_maps(self) -> None:
         g = self.planner.geometry
