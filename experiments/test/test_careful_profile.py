@@ -25,7 +25,8 @@ def test_the_overlay_turns_the_sweep_on_and_slows_exploring():
     assert ArmSweepConfig(**out["sweep"]).enabled
     assert out["navigator"]["explore_speed_m_s"] < 0.045  # the default's exploring speed
     assert set(out["compliance"]) == {"null_space_stiffness_nm_per_rad"}
-    assert set(out["trial_setting"]) == {"contact_on_threshold_n", "border_localization"}
+    assert set(out["trial_setting"]) == {"contact_on_threshold_n", "border_localization",
+                                         "contact_sliding_window_s"}
     assert out["trial_setting"]["border_localization"] is True
 
 

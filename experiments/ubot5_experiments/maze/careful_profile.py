@@ -17,7 +17,8 @@ FILE_NAME = "careful_exploring.yaml"
 TIME_LIMIT_S = 3600.0  # the crossings take ~6x the default's (README, "Careful exploring")
 SWEEP_PREFIX = "sweep_"
 TRIAL_PARAMETERS = {"force_estimator_node": ("contact_on_threshold_n",),
-                    "planner_node": ("border_localization",)}
+                    "planner_node": ("border_localization",),
+                    "compliance_controller_node": ("contact_sliding_window_s",)}
 
 
 class ProfileError(ValueError):
@@ -62,7 +63,9 @@ def overrides_from_overlay(data: dict) -> dict:
                 else:
                     out["navigator"][name] = value
         elif node == "compliance_controller_node":
-            out["compliance"].update(params)
+            trial = TRIAL_PARAMETERS[node]
+            out["compliance"].update({k: v for k, v in params.items() if k not in trial})
+            out["trial_setting"].update({k: v for k, v in params.items() if k in trial})
         elif node in TRIAL_PARAMETERS:
             _check(set(TRIAL_PARAMETERS[node]), params, node)
             out["trial_setting"].update(params)

@@ -69,6 +69,9 @@ class TrialSettings:
     contact_on_threshold_n: float = 2.0
     contact_off_threshold_n: float = 1.0
     contact_min_interval_s: float = 0.3
+    # > 0: a sliding end-effector's contact normal is the force across its slide over this
+    # window [s] (ubot5_force.sliding_contact; the compliance node's contact_sliding_window_s)
+    contact_sliding_window_s: float = 0.0
     # Re-arm the contact detector each time the navigator drives on after a re-plan, from the
     # force each arm senses then (an arm held off its equilibrium by joint friction after a
     # bump, further with the yield bias, would otherwise stay "in contact" and hide the next
@@ -284,6 +287,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
     from ubot5_description.joint_torque_gains import load_configured_gains
     from ubot5_driver.arm_compliance import ArmComplianceController, ComplianceConfig
     from ubot5_force.contact_detector import ContactDetector
+    from ubot5_force.sliding_contact import SlidingContactConfig
     from ubot5_planner.arm_sweep import ArmSweep, ArmSweepConfig
     from ubot5_planner.border_localizer import BorderLocalizer, BorderLocalizerConfig
     from ubot5_planner.navigator import Navigator, NavigatorConfig, PlannerGuide
@@ -326,7 +330,9 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         sweep_config = ArmSweepConfig(**settings.sweep)
         detector = ContactDetector(settings.contact_on_threshold_n,
                                    settings.contact_off_threshold_n,
-                                   settings.contact_min_interval_s)
+                                   settings.contact_min_interval_s,
+                                   sliding=SlidingContactConfig(
+                                       window_s=settings.contact_sliding_window_s))
         # The operator's set-up (thesis 5.2): grid size and where the robot starts in it.
         size = maze.size_m
         geometry = GridGeometry(size, size, size / settings.grid_cells, maze.origin_m[0],

@@ -48,6 +48,7 @@ from std_srvs.srv import Trigger
 from ubot5_description.joint_torque_gains import GainsFileError, load_configured_gains
 from ubot5_force.contact_detector import ContactDetector, ContactDetectorError
 from ubot5_force.imu_gravity_input import ImuGravityInput, declare_imu_gravity_parameters
+from ubot5_force.sliding_contact_parameters import declare_sliding_parameters, sliding_config
 from ubot5_force.tilt_estimator import TiltEstimatorError
 from ubot5_interfaces.action import ApplyForceProfile
 from ubot5_interfaces.msg import ComplianceState, ContactEvent
@@ -125,7 +126,8 @@ class ComplianceControllerNode(Node):
         self._contacts = ContactDetector(p["deflection_contact_on_m"],
                                          p["deflection_contact_off_m"],
                                          p["contact_min_interval_s"],
-                                         p["end_effector_radius_m"], arms=tuple(p["arms"]))
+                                         p["end_effector_radius_m"], arms=tuple(p["arms"]),
+                                         sliding=sliding_config(p))
         self._contacts_lock = threading.Lock()  # the control cycle and rearm_contacts
         self._input_lock = threading.Lock()
         self._latest_js: JointState | None = None
@@ -273,6 +275,7 @@ class ComplianceControllerNode(Node):
                                         0.0, 60.0),
             "end_effector_radius_m": d("end_effector_radius_m", 0.04,
                                        "end-effector sphere radius [m]", 0.0, 0.5),
+            **declare_sliding_parameters(d),
             "position_refresh_s": d("position_refresh_s", 0.5,
                                     "hold: resend an unchanged position hold this often [s]",
                                     0.01, 60.0),

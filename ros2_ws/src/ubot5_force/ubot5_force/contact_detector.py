@@ -21,6 +21,10 @@ baseline (the force sensed at rest) until the force falls below `off_threshold_n
 force (the arm relaxing toward its equilibrium) is no contact. An event's force, normal and
 point are those of the change from the baseline.
 
+Sliding. With a `SlidingContactConfig` whose window is on, the normal of an end-effector
+that slid along the surface before the event is the part of the force perpendicular to the
+slide (friction tilts the force; see sliding_contact); the point follows that normal.
+
 Units. Nothing here depends on the input being a force: any vector a contact pushes along its
 normal works, with the thresholds in its unit (the compliance node feeds a compliant arm's
 horizontal deflection [m] with thresholds in metres).
@@ -32,6 +36,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from ubot5_force.sliding_contact import SlidingContactConfig, SlidingNormal
 
 END_EFFECTOR_RADIUS_M = 0.04
 
@@ -51,6 +57,7 @@ class ContactEvent:
     force_n: np.ndarray  # (3,)
     force_magnitude_n: float
     source: str = "force"
+    sliding_angle_rad: float = 0.0  # the normal's turn from force / |force| for a slide
 
 
 class ContactDetector:
@@ -58,7 +65,7 @@ class ContactDetector:
 
     def __init__(self, on_threshold_n: float = 3.0, off_threshold_n: float = 1.5,
                  min_interval_s: float = 0.5, radius_m: float = END_EFFECTOR_RADIUS_M,
-                 arms=("left", "right")):
+                 arms=("left", "right"), sliding: SlidingContactConfig | None = None):
         values = (on_threshold_n, off_threshold_n, min_interval_s, radius_m)
         if not all(math.isfinite(v) for v in values):
             raise ContactDetectorError("contact detector settings must be finite")
@@ -74,6 +81,8 @@ class ContactDetector:
         self._in_contact = {arm: False for arm in arms}
         self._last_event_s = {arm: -math.inf for arm in arms}
         self._baseline_n = {arm: np.zeros(3) for arm in arms}
+        self.sliding = sliding or SlidingContactConfig()
+        self._slides = {arm: SlidingNormal(self.sliding) for arm in arms}
 
     def in_contact(self, arm: str) -> bool:
         return self._in_contact[arm]
@@ -83,6 +92,7 @@ class ContactDetector:
             self._in_contact[a] = False
             self._last_event_s[a] = -math.inf
             self._baseline_n[a] = np.zeros(3)
+            self._slides[a] = SlidingNormal(self.sliding)
 
     def rearm(self, arm: str, baseline_force_n) -> None:
         """End `arm`'s contact and measure its forces from `baseline_force_n` [N] (3,) (the
@@ -107,6 +117,7 @@ class ContactDetector:
             raise ContactDetectorError("force and centre must be 3-vectors")
         if not (np.isfinite(f).all() and np.isfinite(c).all() and math.isfinite(stamp_s)):
             raise ContactDetectorError("non-finite force, centre or stamp")
+        self._slides[arm].add(float(stamp_s), c)
         if math.sqrt(float(f @ f)) < self.off_threshold_n:
             self._baseline_n[arm] = np.zeros(3)  # back near the equilibrium
         f = f - self._baseline_n[arm]  # the change a contact makes
@@ -121,7 +132,7 @@ class ContactDetector:
         if stamp_s - self._last_event_s[arm] < self.min_interval_s:
             return None
         self._last_event_s[arm] = stamp_s
-        normal = f / mag
+        normal, turned = self._slides[arm].normal(f)
         return ContactEvent(arm=arm, stamp_s=float(stamp_s),
                             contact_point_m=c - self.radius_m * normal, contact_normal=normal,
-                            force_n=f.copy(), force_magnitude_n=mag)
+                            force_n=f.copy(), force_magnitude_n=mag, sliding_angle_rad=turned)

@@ -63,6 +63,8 @@ from ubot5_force.force_estimator import (
 )
 from ubot5_force.gravity_frame import StaleTiltError, TiltGate
 from ubot5_force.imu_gravity_input import ImuGravityInput, declare_imu_gravity_parameters
+from ubot5_force.sliding_contact import SlidingContactError
+from ubot5_force.sliding_contact_parameters import declare_sliding_parameters, sliding_config
 from ubot5_force.tilt_estimator import TiltEstimatorError
 
 TARE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -117,8 +119,9 @@ class ForceEstimatorNode(Node):
             self.detector = ContactDetector(p["contact_on_threshold_n"],
                                             p["contact_off_threshold_n"],
                                             p["contact_min_interval_s"],
-                                            p["end_effector_radius_m"])
-        except (ForceEstimatorError, ContactDetectorError) as exc:
+                                            p["end_effector_radius_m"],
+                                            sliding=sliding_config(p))
+        except (ForceEstimatorError, ContactDetectorError, SlidingContactError) as exc:
             raise ParameterValueError(str(exc)) from exc
         self._max_age_ns = int(p["max_input_age_s"] * 1e9)
         self._use_clock = p["age_reference"] == "clock"
@@ -253,6 +256,7 @@ class ForceEstimatorNode(Node):
                                 "(SingleThreadedExecutor)", read_only=True),
         }
         p.update(declare_imu_gravity_parameters(declare))
+        p.update(declare_sliding_parameters(declare))
         if p["executor"] not in EXECUTORS:
             raise ParameterValueError(f"executor must be one of {EXECUTORS}")
         if p["method"] not in METHODS:

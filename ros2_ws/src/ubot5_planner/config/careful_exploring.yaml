@@ -20,6 +20,8 @@ navigator_node:
 compliance_controller_node:
   ros__parameters:
     null_space_stiffness_nm_per_rad: 1.0  # the elbow holds its posture while sweeping [N m/rad]
+    contact_sliding_window_s: 0.5  # a sphere swept along a wall: friction tilts the force
+                                   # 27-55 deg; the normal is taken across the slide [s]
 force_estimator_node:
   ros__parameters:
     contact_on_threshold_n: 5.0  # the sweep's own lag reads as ~3 N [N]
