@@ -43,7 +43,7 @@ compliance_controller_node:
     contact_sliding_window_s: 0.0  # > 0: a sliding end-effector's normal is the force
                                   # across its slide over this window [s]
     contact_sliding_min_m: 0.005   # least slide over the window [m]
-    contact_max_friction_angle_deg: 45.0  # largest turn of the normal [deg]
+    contact_max_friction_angle_deg: 60.0  # largest turn of the normal [deg]
     position_refresh_s: 0.5        # watchdog hold: resend this often
     # Gravity on a tilting base (the IMU; the same filter as the force estimator's).
     gravity_from_tilt: true        # the arms' gravity torques follow the IMU tilt

@@ -16,7 +16,7 @@ force_estimator_node:
     contact_sliding_window_s: 0.0  # > 0: a sliding end-effector's normal is the force
                                   # across its slide over this window [s]
     contact_sliding_min_m: 0.005   # least slide over the window [m]
-    contact_max_friction_angle_deg: 45.0  # largest turn of the normal [deg]
+    contact_max_friction_angle_deg: 60.0  # largest turn of the normal [deg]
     max_input_age_s: 0.05        # older inputs never produce a wrench [s]
     input_queue_depth: 25        # samples kept per input topic while busy (best effort)
     age_reference: inputs        # inputs | clock (clock: use with use_sim_time true)

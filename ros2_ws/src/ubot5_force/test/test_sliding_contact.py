@@ -22,7 +22,7 @@ def _friction_force(normal, slide_direction, mu, normal_force_n=5.0):
     return normal_force_n * (np.asarray(normal, float) - mu * t)
 
 
-@pytest.mark.parametrize("mu", [0.2, 0.5, 0.9])
+@pytest.mark.parametrize("mu", [0.2, 0.5, 0.9, 1.1])
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_sliding_along_a_wall_gives_the_wall_normal(mu, sign):
     slide = [0.0, sign * 0.039, 0.0]

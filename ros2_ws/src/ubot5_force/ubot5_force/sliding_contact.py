@@ -6,7 +6,9 @@ is f = N n - mu N t, tilted from the normal by atan(mu) (27 deg for mu = 0.5). A
 sideways while the body creeps toward a wall meets it that way: the force builds for seconds
 while the sphere slides, and f / |f| puts the wall that many degrees off (the maze's careful
 profile: 27-55 deg on every bump of maze 4). A compliant arm's lag behind its moving
-equilibrium adds to the same tangential part.
+equilibrium adds to the same tangential part: maze 16 had bumps at 45 and 48 deg, hence the
+60 deg default limit below (a sphere driven into the surface within 30 deg of its normal is
+not taken for a slide).
 
 Sliding, the sphere cannot enter the surface, so its displacement over the last
 `window_s` is tangent to it: the normal is the part of f perpendicular to that displacement.
@@ -42,7 +44,7 @@ class SlidingContactConfig:
 
     window_s: float = 0.0
     min_slide_m: float = 0.005
-    max_friction_angle_rad: float = math.radians(45.0)
+    max_friction_angle_rad: float = math.radians(60.0)
 
     def __post_init__(self):
         values = (self.window_s, self.min_slide_m, self.max_friction_angle_rad)

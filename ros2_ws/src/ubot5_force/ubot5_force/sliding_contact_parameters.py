@@ -21,7 +21,7 @@ def declare_sliding_parameters(declare) -> dict:
             "contact_sliding_min_m", 0.005,
             "least displacement over the window that counts as sliding [m]", 1e-4, 0.5),
         "contact_max_friction_angle_deg": declare(
-            "contact_max_friction_angle_deg", 45.0,
+            "contact_max_friction_angle_deg", 60.0,
             "largest turn of the normal from force / |force| (friction coefficient <= its "
             "tangent) [deg]", 1.0, 89.0),
     }
