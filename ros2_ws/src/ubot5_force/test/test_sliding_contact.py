@@ -138,3 +138,15 @@ def test_bad_input():
         s.add(0.0, [0.0, 0.0])
     with pytest.raises(SlidingContactError):
         s.normal([0.0, 0.0, 0.0])
+
+
+def test_detector_reset_forgets_the_slide():
+    det = ContactDetector(on_threshold_n=5.0, off_threshold_n=1.5,
+                          sliding=SlidingContactConfig(window_s=0.5))
+    slide = np.array([0.0, -0.039, 0.0])
+    for k in range(200):
+        det.update("right", k / 250.0, [0.0, 0.0, 0.0], [0.25, -0.15, 0.4] + slide * k / 250.0)
+    det.reset("right")
+    force = _friction_force(WALL_NORMAL, slide, 0.5)
+    event = det.update("right", 0.8, force, [0.25, -0.15, 0.4] + slide * 0.8)
+    np.testing.assert_allclose(event.contact_normal, force / np.linalg.norm(force))

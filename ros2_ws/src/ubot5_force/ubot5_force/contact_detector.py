@@ -92,7 +92,7 @@ class ContactDetector:
             self._in_contact[a] = False
             self._last_event_s[a] = -math.inf
             self._baseline_n[a] = np.zeros(3)
-            self._slides[a] = SlidingNormal(self.sliding)
+            self._slides[a].clear()
 
     def rearm(self, arm: str, baseline_force_n) -> None:
         """End `arm`'s contact and measure its forces from `baseline_force_n` [N] (3,) (the

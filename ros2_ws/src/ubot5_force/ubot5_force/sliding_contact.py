@@ -67,6 +67,9 @@ class SlidingNormal:
         self.config = config
         self._centres: deque = deque()  # (stamp [s], centre (3,) [m])
 
+    def clear(self) -> None:
+        self._centres.clear()
+
     def add(self, stamp_s: float, centre_m) -> None:
         """Record the end-effector centre [m] (3,) at `stamp_s` [s] (nondecreasing)."""
         if not self.config.enabled:
@@ -75,7 +78,7 @@ class SlidingNormal:
         if c.shape != (3,) or not (np.isfinite(c).all() and math.isfinite(stamp_s)):
             raise SlidingContactError("need a finite 3-vector centre and stamp")
         if self._centres and stamp_s < self._centres[-1][0]:
-            self._centres.clear()  # the clock went back: the history means nothing
+            self.clear()  # the clock went back: the history means nothing
         self._centres.append((float(stamp_s), c.copy()))
         while len(self._centres) > 2 and self._centres[1][0] <= stamp_s - self.config.window_s:
             self._centres.popleft()
