@@ -4,7 +4,7 @@ import math
 from types import SimpleNamespace
 
 import pytest
-from ubot5_experiments.maze.scoring import contact_wall_distance_m
+from ubot5_experiments.maze.scoring import contact_wall_distance_m, horizontal_normal_error_deg
 
 # one wall along y = 1 m from x = 0 to 2 m, 0.05 m thick: its surface at y = 0.975 m
 MAZE = SimpleNamespace(segments=(SimpleNamespace(x0=0.0, y0=1.0, x1=2.0, y1=1.0),),
@@ -73,3 +73,20 @@ def test_false_contacts_and_the_demo_summary():
     assert contact_summary(result) == (
         "contact events: 2 deflection, 1 force, 1 stall; sensed points from the true walls: "
         "at most 0.360 m, 2 more than 0.05 m off (no wall there)")
+
+
+def _rz(angle_rad):
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+
+
+def test_normal_error_in_the_floor_plane():
+    # a base facing +y: its -x normal (a wall ahead) is the world's -y
+    assert horizontal_normal_error_deg((-1.0, 0.0, 0.0), _rz(math.pi / 2), (0.0, -1.0, 0.0)) == (
+        pytest.approx(0.0, abs=1e-9))
+    tilted = (-math.cos(0.5), math.sin(0.5), 0.3)  # 0.5 rad off, a vertical part ignored
+    assert horizontal_normal_error_deg(tilted, _rz(0.0), (-2.0, 0.0, -1.0)) == (
+        pytest.approx(math.degrees(0.5)))
+    assert horizontal_normal_error_deg((1.0, 0.0, 0.0), _rz(0.0), (-1.0, 0.0, 0.0)) == (
+        pytest.approx(180.0))
+    assert math.isnan(horizontal_normal_error_deg((0.0, 0.0, 1.0), _rz(0.0), (1.0, 0.0, 0.0)))

@@ -105,6 +105,7 @@ def _trial(args):
                "border_corrections": result.border_corrections,
                "localized_error_m": result.localized_error_m,
                "border_correction_log": result.border_correction_log,
+               "normal_errors_deg": result.normal_errors_deg,
                "solve_ms_median": result.solve_ms_median, "message": result.message,
                "falls": result.falls,
                "figure": str(figure), "gif": str(gif) if gif else None}
@@ -269,6 +270,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "median_localized_error_m": statistics.median(
             r.get("localized_error_m", r["odometry_error_m"]) for r in results),
         "border_corrections": int(sum(r.get("border_corrections", 0) for r in results)),
+        "median_normal_error_deg": _median_or_nan(
+            [e for r in results for e in r.get("normal_errors_deg", [])]),
         "median_solve_ms": statistics.median(r["solve_ms_median"] for r in results),
         "time_limit_s": time_limit, "maze_seeds": seeds, "per_trial": results,
         "mode": "balance" if balance else "drive", "careful": extra.careful,
@@ -284,7 +287,8 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     notes = [f"success {len(successes)}/{trials} (target >= 95 %), median path ratio "
              f"{metrics['median_path_ratio']:.2f} (<= 2.0), body collisions "
              f"{metrics['body_collisions']} (0), mean peak contact force "
-             f"{metrics['mean_peak_contact_force_n']:.1f} N (<= 10 N)"
+             f"{metrics['mean_peak_contact_force_n']:.1f} N (<= 10 N), median contact-normal "
+             f"error {metrics['median_normal_error_deg']:.1f} deg"
              + (f", falls {metrics['falls']} (0), ended leaning on a wall "
                 f"{metrics['leaning_on_a_wall']}" if balance else "")]
     artifacts = [plots / f"maze_{s}.png" for s in seeds] + ([plots / gifs[0].split("/")[-1]]
@@ -294,6 +298,10 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
                                           "bumps", "body collisions", "peak force [N]",
                                           "odometry error [m]"),
                             table_rows=rows, notes=notes, artifacts=artifacts)
+
+
+def _median_or_nan(values) -> float:
+    return statistics.median(values) if values else math.nan
 
 
 def _detail(r) -> str:

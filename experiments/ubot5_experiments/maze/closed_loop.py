@@ -27,6 +27,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ubot5_experiments.maze.scoring import horizontal_normal_error_deg
+
 PHYSICS_RATE_HZ = 1000.0  # the simulator's lowest rate: 20+ mazes must fit on 2 cores
 SAMPLE_RATE_HZ = 500.0
 LEANING_END_S = 10.0  # balance mode: reported leaning on an obstacle this long ends a trial
@@ -128,6 +130,8 @@ class TrialResult:
     # each border correction: time [s], border, miss [m], and the true position error [m]
     # of the odometry and of the corrected pose then (scoring only)
     border_correction_log: list = field(default_factory=list)
+    # each contact event's normal against the true contact normal then [deg] (scoring only)
+    normal_errors_deg: list = field(default_factory=list)
 
     @property
     def path_ratio(self) -> float:
@@ -170,6 +174,10 @@ class TruthRecorder:
         # one per end-effector contact episode peaking >= EPISODE_LOG_MIN_N (what made it)
         self.touch_episodes: list[dict] = []
         self._touch_open: dict[str, dict] = {}
+        # the last force-weighted contact normal of each end-effector (world, into it), and
+        # each contact event's angle from it [deg] (normal_error_deg)
+        self._normal_world: dict[str, np.ndarray] = {}
+        self.normal_errors_deg: list[float] = []
         self._steps = 0
         self.context = lambda: {}  # what the robot was doing (set by the trial loop)
 
@@ -195,6 +203,8 @@ class TruthRecorder:
                 hits.append((link, position, float(force)))
         self._steps += 1
         for name, force in touch.items():
+            if force > 0.0:
+                self._normal_world[name] = np.asarray(normals[name], dtype=float)
             self._touch_episode(name, force, normals.get(name))
             recent = self._recent[name]
             recent.append(force)
@@ -242,6 +252,18 @@ class TruthRecorder:
             episode["peak_force_n"] = round(force, 2)
             episode["peak"] = self._kinematics(name, normal_world)
             episode["peak"]["after_onset_s"] = round(now - episode["_start_s"], 3)
+
+    def score_normal(self, name: str, normal_base) -> None:
+        """A contact event's normal (base frame, into the end-effector `name`) against the
+        true one of that end-effector's last contact, in the horizontal plane: the angle
+        [deg] goes to `normal_errors_deg` (none while it never touched)."""
+        true = self._normal_world.get(name)
+        if true is None:
+            return
+        error = horizontal_normal_error_deg(normal_base, self._sim.world.rotation_world_from_base(),
+                                            true)
+        if math.isfinite(error):
+            self.normal_errors_deg.append(round(error, 2))
 
     def finish_touch_episodes(self) -> list[dict]:
         """The logged episodes, those still in contact at the end included."""
@@ -387,6 +409,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                 event = detector.update(arm, now, sensed, cmd.endpoint_position_m)
                 navigator.on_sensed_force(arm, now, sensed, cmd.endpoint_position_m)
                 if event is not None:
+                    truth.score_normal(f"{arm}_end_effector", event.contact_normal)
                     navigator.on_contact(event.contact_point_m, event.contact_normal, pose(),
                                          arm)
             if k % nav_every == 0:
@@ -440,7 +463,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             bumps=navigator.stats.bumps, turn_stalls=navigator.stats.turn_stalls,
             bump_shrinks=planner.bump_shrinks,
             border_corrections=len(localizer.corrections) if localizer else 0,
-            border_correction_log=correction_log,
+            border_correction_log=correction_log, normal_errors_deg=truth.normal_errors_deg,
             localized_error_m=float(np.linalg.norm(
                 np.array(guide.pose_in_map(pose())[:2]) - final)),
             body_collisions=truth.collision_events,

@@ -79,3 +79,14 @@ def contact_wall_distance_m(maze, point_base_m, base_position_m, base_orientatio
 
 def label_count(mask) -> int:
     return int(ndimage.label(mask)[1])
+
+
+def horizontal_normal_error_deg(normal_base, rotation_world_from_base, true_normal_world
+                                ) -> float:
+    """Angle [deg] between an estimated contact normal (base frame) and the true one (world),
+    both projected on the floor plane; nan when either is vertical."""
+    a = (np.asarray(rotation_world_from_base, dtype=float) @ np.asarray(normal_base, float))[:2]
+    b = np.asarray(true_normal_world, dtype=float)[:2]
+    if np.linalg.norm(a) < 1e-9 or np.linalg.norm(b) < 1e-9:
+        return math.nan
+    return math.degrees(abs(math.atan2(a[0] * b[1] - a[1] * b[0], float(a @ b))))

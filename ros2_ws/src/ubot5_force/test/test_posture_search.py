@@ -2,7 +2,6 @@
 
 import importlib.util
 import math
-import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -79,9 +78,7 @@ def _grid(geom, resolution, fixed=None):
 @pytest.fixture(scope="module")
 def full_search():
     geom = load_arm("right")
-    start = time.perf_counter()
-    result = search_best(geom, FIVE_DEG)
-    return result, time.perf_counter() - start
+    return search_best(geom, FIVE_DEG)  # its time: scripts/experiment conditioning
 
 
 def test_joint_values_cover_the_limits_with_the_resolution():
@@ -96,9 +93,8 @@ def test_joint_values_cover_the_limits_with_the_resolution():
         joint_grid(load_arm("right"), FIVE_DEG, {"pan": 2.0})
 
 
-def test_full_five_degree_search_is_fast_and_finds_the_straight_vertical_arm(full_search):
-    result, seconds = full_search
-    assert seconds <= 60.0
+def test_full_five_degree_search_finds_the_straight_vertical_arm(full_search):
+    result = full_search
     geom = load_arm("right")
     force = result["force"]
     assert force.evaluated == 55 * 24 * 37 * 37
