@@ -1,6 +1,6 @@
 # Careful exploring: an overlay for the maze's node graph that tries to meet walls with the
-# end-effector spheres only (README, maze: "Careful exploring": 0 body contacts over the 20
-# mazes, 19 / 20 arrived within 3600 s). The arms sweep across the body front while the
+# end-effector spheres only (README, maze: "Careful exploring": over the 20 mazes 18 / 20
+# arrived within 3600 s, median path ratio 1.76, 2 body contacts at one wall end). The arms sweep across the body front while the
 # way ahead is new, and the robot creeps there so that each sweep comes back before the body
 # has advanced by the sphere's lead over the forearm, on curves wide enough that the arms'
 # sides stay in the strip the spheres swept. Crossings take ~7x longer.
