@@ -254,15 +254,14 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     metrics = {
         "trials": trials, "successes": len(successes),
         "success_rate": len(successes) / trials,
-        "median_path_ratio": statistics.median(ratios) if ratios else math.nan,
+        "median_path_ratio": _median_or_nan(ratios),
         "body_collisions": int(sum(r["body_collisions"] for r in results)),
         "mean_peak_contact_force_n": float(np.mean([r["peak_contact_force_n"]
                                                     for r in results])),
         "max_peak_contact_force_n": float(max(r["peak_contact_force_n"] for r in results)),
         "mean_peak_contact_force_10ms_n": float(np.mean([r["peak_contact_force_10ms_n"]
                                                          for r in results])),
-        "median_time_s": statistics.median(r["time_s"] for r in successes) if successes
-        else math.nan,
+        "median_time_s": _median_or_nan([r["time_s"] for r in successes]),
         "median_bumps": statistics.median(r["bumps"] for r in results),
         "turn_stalls": int(sum(r.get("turn_stalls", 0) for r in results)),
         "bump_shrinks": int(sum(r.get("bump_shrinks", 0) for r in results)),

@@ -56,19 +56,19 @@ def overrides_from_overlay(data: dict) -> dict:
         params = (section or {}).get("ros__parameters", {}) if isinstance(section, dict) else None
         if not isinstance(params, dict):
             raise ProfileError(f"{node}: expected a ros__parameters mapping")
+        trial = TRIAL_PARAMETERS.get(node, ())
+        out["trial_setting"].update({k: v for k, v in params.items() if k in trial})
+        rest = {k: v for k, v in params.items() if k not in trial}
         if node == "navigator_node":
-            for name, value in params.items():
+            for name, value in rest.items():
                 if name.startswith(SWEEP_PREFIX):
                     out["sweep"][name[len(SWEEP_PREFIX):]] = value
                 else:
                     out["navigator"][name] = value
         elif node == "compliance_controller_node":
-            trial = TRIAL_PARAMETERS[node]
-            out["compliance"].update({k: v for k, v in params.items() if k not in trial})
-            out["trial_setting"].update({k: v for k, v in params.items() if k in trial})
+            out["compliance"].update(rest)
         elif node in TRIAL_PARAMETERS:
-            _check(set(TRIAL_PARAMETERS[node]), params, node)
-            out["trial_setting"].update(params)
+            _check(set(), rest, node)
         else:
             raise ProfileError(f"unknown node {node!r} in the overlay")
     _check(_field_names(NavigatorConfig), out["navigator"], "navigator_node")

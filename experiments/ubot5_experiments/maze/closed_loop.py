@@ -204,7 +204,7 @@ class TruthRecorder:
         self._steps += 1
         for name, force in touch.items():
             if force > 0.0:
-                self._normal_world[name] = np.asarray(normals[name], dtype=float)
+                self._normal_world[name] = normals[name]
             self._touch_episode(name, force, normals.get(name))
             recent = self._recent[name]
             recent.append(force)

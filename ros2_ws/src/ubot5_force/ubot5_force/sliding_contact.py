@@ -100,7 +100,7 @@ class SlidingNormal:
         if f.shape != (3,) or not np.isfinite(f).all() or mag == 0.0:
             raise SlidingContactError("need a finite, nonzero 3-vector force")
         plain = f / mag
-        d = self.slide_m() if self.config.enabled else None
+        d = self.slide_m()  # None while off: nothing is recorded
         if d is None:
             return plain, 0.0
         length = float(np.linalg.norm(d))
