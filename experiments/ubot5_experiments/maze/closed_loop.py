@@ -363,8 +363,8 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         planner.set_goals([maze.goal_m])
         planner.set_start(*maze.start_m)
         config = NavigatorConfig(**settings.navigator)
-        localizer = (BorderLocalizer(geometry, BorderLocalizerConfig(
-            border_inset_m=maze.thickness_m / 2)) if settings.border_localization else None)
+        localizer = BorderLocalizer(geometry, BorderLocalizerConfig(
+            enabled=settings.border_localization, border_inset_m=maze.thickness_m / 2))
         guide = PlannerGuide(planner, smooth_heading=bool(config.smooth_heading),
                              localizer=localizer)
         navigator = Navigator(guide, config)
@@ -414,7 +414,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                                          arm)
             if k % nav_every == 0:
                 out = navigator.update(now, pose())
-                if localizer is not None and len(localizer.corrections) > len(correction_log):
+                if len(localizer.corrections) > len(correction_log):
                     correction_log += _correction_entries(
                         localizer.corrections[len(correction_log):], now, pose(),
                         guide.pose_in_map(pose()), truth.path[-1])
@@ -462,7 +462,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             time_s=sim.time_s - t0, driven_m=driven, shortest_m=shortest_path_m(maze),
             bumps=navigator.stats.bumps, turn_stalls=navigator.stats.turn_stalls,
             bump_shrinks=planner.bump_shrinks,
-            border_corrections=len(localizer.corrections) if localizer else 0,
+            border_corrections=len(localizer.corrections),
             border_correction_log=correction_log, normal_errors_deg=truth.normal_errors_deg,
             localized_error_m=float(np.linalg.norm(
                 np.array(guide.pose_in_map(pose())[:2]) - final)),

@@ -113,3 +113,16 @@ def test_a_new_grid_moves_the_borders_and_keeps_the_offset():
     np.testing.assert_allclose(loc.offset_m, [-0.1, 0.0])
     assert loc.observe((-0.5 + INSET + 0.1, 0.0), (1.0, 0.0)) is None  # 0.6 m from the face
     assert loc.observe((-1.0 + INSET + 0.05, 0.0), (1.0, 0.0)).border == "x_min"
+
+
+def test_a_localizer_that_is_not_enabled_keeps_map_and_odom_the_same():
+    loc = localizer(enabled=False)
+    assert loc.observe((-0.5 + INSET + 0.2, 1.0), (1.0, 0.0)) is None  # a border bump
+    assert loc.observe_contact([0.19, 0.0, 0.3], [-1.0, 0.0, 0.0], (0.0, 1.0, math.pi)) is None
+    assert loc.observe_contact([0.19, 0.0, 0.3], [0.0, 0.0, 0.0], (0.0, 1.0, 0.0)) is None
+    np.testing.assert_array_equal(loc.offset_m, [0.0, 0.0])
+    assert loc.corrections == []
+    assert loc.pose_in_map((1.0, 2.0, 0.3)) == (1.0, 2.0, 0.3)
+    np.testing.assert_array_equal(loc.points_in_odom([[0.8, 1.9]]), [[0.8, 1.9]])
+    with pytest.raises(LocalizerError):  # bad input is still refused
+        loc.observe((math.nan, 1.0), (1.0, 0.0))

@@ -673,6 +673,7 @@ class _FieldPlanner:
 
     def __init__(self, field):
         self._field = field
+        self.geometry = field.geometry
 
     def field(self):
         return self._field

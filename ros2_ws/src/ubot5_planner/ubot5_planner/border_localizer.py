@@ -16,6 +16,8 @@ away and show it the opposite normal, walls meeting it show a normal along it, s
 passes both tests while the odometry is off by less than `match_distance_m`.
 
 Poses and points are (x [m], y [m]) or (x [m], y [m], yaw [rad]); map = odom + offset.
+With `enabled` false the offset stays zero (map = odom) and bumps are not looked at, so a
+user of the frames holds one localizer whether localization is on or not.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ class LocalizerError(ValueError):
 
 @dataclass(frozen=True)
 class BorderLocalizerConfig:
+    enabled: bool = True
     border_inset_m: float = 0.025  # the border's inner face inside the grid's edge [m]
     match_distance_m: float = 0.3
     max_normal_angle_rad: float = math.radians(25.0)
@@ -102,7 +105,10 @@ class BorderLocalizer:
     def observe_contact(self, contact_point_base_m, contact_normal_base,
                         pose_odom) -> BorderCorrection | None:
         """`observe` of a contact in the base frame (ContactEvent's point [m] and normal)
-        sensed at an odometry pose; raises BumpError where the planner could not place it."""
+        sensed at an odometry pose; raises BumpError where the planner could not place it.
+        None without a look at the contact when not `enabled`."""
+        if not self.config.enabled:
+            return None
         point, normal = contact_in_grid_frame(contact_point_base_m, contact_normal_base,
                                               *self.pose_in_map(pose_odom))
         return self.observe(point, normal)
@@ -110,7 +116,8 @@ class BorderLocalizer:
     def observe(self, point_map_m, normal_map) -> BorderCorrection | None:
         """A contact point (x, y) [m] and planar normal in the map frame, as taken with the
         current offset; moves the offset and returns the correction if the contact is on a
-        border and misses its face by `min_miss_m` or more, else None."""
+        border and misses its face by `min_miss_m` or more, else None (always when not
+        `enabled`)."""
         p = np.asarray(point_map_m, dtype=float)
         n = np.asarray(normal_map, dtype=float)
         if p.shape != (2,) or n.shape != (2,) or not (np.isfinite(p).all()
@@ -121,6 +128,8 @@ class BorderLocalizer:
             raise LocalizerError("contact normal must not be zero")
         n = n / norm
         c = self.config
+        if not c.enabled:
+            return None
         cos_limit = math.cos(c.max_normal_angle_rad)
         best = None
         for name, axis, face, sign in self._borders:

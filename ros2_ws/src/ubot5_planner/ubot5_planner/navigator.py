@@ -49,7 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 from ubot5_force.contact_detector import END_EFFECTOR_RADIUS_M
 
-from ubot5_planner.border_localizer import BorderLocalizer, LocalizerError
+from ubot5_planner.border_localizer import BorderLocalizer, BorderLocalizerConfig, LocalizerError
 from ubot5_planner.bump_obstacles import BumpError, contact_in_grid_frame
 from ubot5_planner.planner import HarmonicPlanner
 from ubot5_planner.potential_field import NoPathError
@@ -193,14 +193,16 @@ class PlannerGuide:
     """Directions from an in-process HarmonicPlanner. With a `localizer` the planner's grid
     is the map frame and the navigator's poses are odometry: positions go into the map with
     the localizer's offset, bumps on the border move that offset (`border_localizer`), and
-    `path_m` comes back in the odom frame (`path_map_m`: the same in the grid's)."""
+    `path_m` comes back in the odom frame (`path_map_m`: the same in the grid's). Without
+    one the two frames are the same (a localizer that is not `enabled`)."""
 
     def __init__(self, planner: HarmonicPlanner, goal_tolerance_m: float = 0.15,
                  smooth_heading: bool = True, localizer: BorderLocalizer | None = None):
         self.planner = planner
         self.goal_tolerance_m = goal_tolerance_m
         self.smooth_heading = smooth_heading
-        self.localizer = localizer
+        self.localizer = localizer or BorderLocalizer(planner.geometry,
+                                                      BorderLocalizerConfig(enabled=False))
         self.path_m = np.zeros((0, 2))
         self.path_map_m = np.zeros((0, 2))
         self.solve_times_s: list[float] = []
@@ -208,7 +210,7 @@ class PlannerGuide:
 
     def pose_in_map(self, pose_odom):
         """(x, y, yaw) in the planner's grid frame from the navigator's odometry pose."""
-        return pose_odom if self.localizer is None else self.localizer.pose_in_map(pose_odom)
+        return self.localizer.pose_in_map(pose_odom)
 
     def heading(self, x_m: float, y_m: float) -> float:
         """Descent heading [rad] at a position: with `smooth_heading` continuous in it
@@ -224,9 +226,8 @@ class PlannerGuide:
         inserted = 0
         for contact in contacts:
             try:
-                if self.localizer is not None:
-                    self.localizer.observe_contact(contact.point_base_m, contact.normal_base,
-                                                   contact.pose)
+                self.localizer.observe_contact(contact.point_base_m, contact.normal_base,
+                                               contact.pose)
                 self.planner.insert_contact(contact.point_base_m, contact.normal_base,
                                             self.pose_in_map(contact.pose))
                 inserted += 1
@@ -241,8 +242,7 @@ class PlannerGuide:
         field = self.planner.field()
         self.solve_times_s.append(self.planner.last_solve_s)
         self.path_map_m = plan.path_m
-        self.path_m = (plan.path_m if self.localizer is None
-                       else self.localizer.points_in_odom(plan.path_m))
+        self.path_m = self.localizer.points_in_odom(plan.path_m)
         self.last_message = plan.message
         return not plan.no_path and field.reachable_from(x_m, y_m)
 

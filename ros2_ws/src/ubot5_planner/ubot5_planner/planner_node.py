@@ -86,6 +86,7 @@ class PlannerNode(Node):
             self.planner = HarmonicPlanner(geometry, sizing,
                                            no_path_patch if no_path_patch >= 0 else None)
             localizer_config = BorderLocalizerConfig(
+                enabled=p["border_localization"],
                 border_inset_m=p["border_inset_m"],
                 match_distance_m=p["border_match_distance_m"])
         except (GridError, BumpError, LocalizerError) as exc:
@@ -93,16 +94,16 @@ class PlannerNode(Node):
         self._throttle = KeyedThrottle(2.0)
         self._poses: list[tuple[float, tuple[float, float, float]]] = []
         self._frame = p["grid_frame_id"]
-        self._localizer = (BorderLocalizer(geometry, localizer_config)
-                           if p["border_localization"] else None)
-        self._map_frame = p["map_frame_id"] if self._localizer else self._frame
+        self._localizer = BorderLocalizer(geometry, localizer_config)
+        localizing = localizer_config.enabled
+        self._map_frame = p["map_frame_id"] if localizing else self._frame
         self._grid_pub = self.create_publisher(OccupancyGridMsg, "planner/grid", LATCHED_QOS)
         self._potential_pub = self.create_publisher(Image, "planner/potential", LATCHED_QOS)
         self._path_pub = self.create_publisher(Path, "planner/path", PATH_QOS)
         self._start_pub = self.create_publisher(PointStamped, "planner/start", LATCHED_QOS)
         self._goals_pub = self.create_publisher(PoseArray, "planner/goals", LATCHED_QOS)
         self._map_to_odom_pub = (self.create_publisher(
-            TransformStamped, "planner/map_to_odom", LATCHED_QOS) if self._localizer else None)
+            TransformStamped, "planner/map_to_odom", LATCHED_QOS) if localizing else None)
         self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data)
         self.create_subscription(ContactEvent, "contact_events", self._on_contact, EVENT_QOS)
         self.create_service(SetStart, "planner/set_start", self._set_start)
@@ -123,7 +124,7 @@ class PlannerNode(Node):
             f"in {self._map_frame}, ellipses {sizing.semi_major_m:.2f} x "
             f"{sizing.semi_minor_m:.2f} m"
             + (f", odometry corrected by bumps on the border ({self._map_frame} to "
-               f"{self._frame})" if self._localizer else ""))
+               f"{self._frame})" if localizing else ""))
 
     def _declare_parameters(self) -> dict:
         declare = functools.partial(declare_described, self, read_only=True)
@@ -226,18 +227,15 @@ class PlannerNode(Node):
         point = [msg.contact_point.x, msg.contact_point.y, msg.contact_point.z]
         normal = [msg.contact_normal.x, msg.contact_normal.y, msg.contact_normal.z]
         try:
-            if self._localizer is not None:
-                self._localize(point, normal, pose)
-            added = self.planner.insert_contact(point, normal, self._in_map(pose))
+            self._localize(point, normal, pose)
+            added = self.planner.insert_contact(point, normal,
+                                                self._localizer.pose_in_map(pose))
         except (BumpError, LocalizerError) as exc:
             self._warn("bump", f"contact not inserted: {exc}")
             return
         self.get_logger().info(f"{msg.arm} {msg.source} contact: ellipse inserted ({added} "
                                "cells)")
         self._changed()
-
-    def _in_map(self, pose_odom):
-        return pose_odom if self._localizer is None else self._localizer.pose_in_map(pose_odom)
 
     def _localize(self, point_base, normal_base, pose_odom) -> None:
         correction = self._localizer.observe_contact(point_base, normal_base, pose_odom)
@@ -281,8 +279,7 @@ class PlannerNode(Node):
             response.success, response.message = False, str(exc)
             return response
         dropped = self.planner.configure(geometry)
-        if self._localizer is not None:
-            self._localizer.set_geometry(geometry)
+        self._localizer.set_geometry(geometry)
         response.success = True
         response.message = f"grid {geometry.nx} x {geometry.ny}" + (
             f"; dropped {', '.join(dropped)}" if dropped else "")
@@ -305,7 +302,7 @@ class PlannerNode(Node):
         msg.header.frame_id = frame_id or self._map_frame
 
     def _publish_map_to_odom(self) -> None:
-        if self._localizer is None:
+        if self._map_to_odom_pub is None:
             return
         msg = TransformStamped()
         self._header(msg)
@@ -354,8 +351,7 @@ class PlannerNode(Node):
         goals = PoseArray()
         self._header(goals, self._frame)
         goals_m = np.asarray(self.planner.grid.goals_m, dtype=float).reshape(-1, 2)
-        if self._localizer is not None:
-            goals_m = self._localizer.points_in_odom(goals_m)
+        goals_m = self._localizer.points_in_odom(goals_m)
         for x, y in goals_m:
             pose = Pose()
             pose.position.x, pose.position.y = float(x), float(y)
@@ -366,7 +362,7 @@ class PlannerNode(Node):
     def _publish_path(self) -> None:
         if not self.planner.grid.goals_m or not self._poses:
             return
-        x, y, _ = self._in_map(self._poses[-1][1])
+        x, y, _ = self._localizer.pose_in_map(self._poses[-1][1])
         try:
             shrinks = self.planner.bump_shrinks
             start, start_cpu = time.perf_counter(), time.process_time()
@@ -378,8 +374,7 @@ class PlannerNode(Node):
             return
         msg = Path()
         self._header(msg, self._frame)
-        path_m = (plan.path_m if self._localizer is None
-                  else self._localizer.points_in_odom(plan.path_m))
+        path_m = self._localizer.points_in_odom(plan.path_m)
         for px, py in path_m:
             pose = PoseStamped()
             pose.header = msg.header
