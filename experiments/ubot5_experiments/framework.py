@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import statistics
 import sys
 import time
 from dataclasses import dataclass, field
@@ -97,6 +98,13 @@ def _cell(value) -> str:
     if isinstance(value, float):
         return f"{value:.4g}"
     return str(value)
+
+
+def finite_median(values) -> float:
+    """The median of the finite values among `values` (None and NaN are samples that were
+    not taken); NaN when none is left."""
+    kept = [float(v) for v in values if v is not None and math.isfinite(v)]
+    return statistics.median(kept) if kept else math.nan
 
 
 def strict_json_value(value):

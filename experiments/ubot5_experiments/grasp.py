@@ -43,6 +43,7 @@ from ubot5_experiments.framework import (
     ExperimentOptions,
     ExperimentResult,
     Progress,
+    finite_median,
     numeric_overrides,
 )
 
@@ -299,11 +300,6 @@ def _tolerance(value: float | None, unit: str) -> str:
     return f"{value:g} {unit}" if value else "off"
 
 
-def _median(values) -> float:
-    values = [v for v in values if v is not None and math.isfinite(v)]
-    return float(np.median(values)) if values else float("nan")
-
-
 def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     from ubot5_experiments.grasp_report import write_reports
     from ubot5_experiments.grasp_scoring import score_trial
@@ -347,22 +343,22 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "trials": trials,
         "successes": successes,
         "success_rate": successes / trials,
-        "median_probes": _median(probes),
+        "median_probes": finite_median(probes),
         "max_probes": int(max(probes)) if probes else 0,
-        "median_final_epsilon": _median([s["final_epsilon"] for s in scores]),
-        "median_object_displacement_m": _median([s["displacement_m"] for s in scores]),
+        "median_final_epsilon": finite_median([s["final_epsilon"] for s in scores]),
+        "median_object_displacement_m": finite_median([s["displacement_m"] for s in scores]),
         "max_object_displacement_m": float(max(s["displacement_m"] for s in scores)),
-        "median_normal_error_deg": _median(all_errors["used"]),
-        "median_thesis_normal_error_deg": _median(all_errors["thesis"]),
-        "median_chord_normal_error_deg": _median(all_errors["chord"]),
-        "median_force_normal_error_deg": _median(all_errors["force"]),
+        "median_normal_error_deg": finite_median(all_errors["used"]),
+        "median_thesis_normal_error_deg": finite_median(all_errors["thesis"]),
+        "median_chord_normal_error_deg": finite_median(all_errors["chord"]),
+        "median_force_normal_error_deg": finite_median(all_errors["force"]),
         "peak_probe_force_n": float(max(s["peak_probe_force_n"] for s in scores)),
         # Summed over the trials: when the bucket moved (approach, pushes, retreats).
         "bucket_path_by_phase_m": {phase: float(sum(s["bucket_path_by_phase_m"][phase]
                                                     for s in scores))
                                    for phase in scores[0]["bucket_path_by_phase_m"]},
-        "median_lift_m": _median([s["lift_m"] for s in scores]),
-        "median_slip_m": _median([s["slip_m"] for s in scores]),
+        "median_lift_m": finite_median([s["lift_m"] for s in scores]),
+        "median_slip_m": finite_median([s["slip_m"] for s in scores]),
         "reported_successes": sum(s["reported_success"] for s in scores),
         "failure_reasons": {r: sum(1 for s in scores if not s["success"]
                                    and (s["reason"] or "slipped (truth)") == r)
@@ -505,7 +501,7 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
         "placement": placement,
         "placement_drives": sum(abs(s["placement"].get("travelled_m") or 0.0)
                                 > PLACEMENT_DRIVE_M for s in scores),
-        "median_placement_drive_m": _median([
+        "median_placement_drive_m": finite_median([
             s["placement"].get("travelled_m") for s in scores
             if abs(s["placement"].get("travelled_m") or 0.0) > PLACEMENT_DRIVE_M]),
         "reach_clamped_trials": sum(s["placement"].get("reach_clamps", 0) > 0
@@ -522,13 +518,13 @@ def _run_balancing(options, progress, drawn, gains_path, load_model, clearance_m
         "null_hold_nm_per_rad": null_hold_nm_per_rad,
         "residual_threshold": (grasp_overrides or {}).get("residual_threshold"),
         "grasp_setting_overrides": grasp_overrides or {},
-        "median_probing_drift_m": _median([s.get("probing_drift_m") for s in scores]),
+        "median_probing_drift_m": finite_median([s.get("probing_drift_m") for s in scores]),
         "max_probing_drift_m": max(s.get("probing_drift_m", 0.0) for s in scores),
-        "median_max_drift_m": _median([s.get("max_drift_m") for s in scores]),
+        "median_max_drift_m": finite_median([s.get("max_drift_m") for s in scores]),
         "max_drift_m": max(s.get("max_drift_m", 0.0) for s in scores),
-        "median_probes": _median([s.get("probes") for s in scores]),
-        "median_lift_m": _median([s.get("lift_m") for s in scores]),
-        "median_object_displacement_m": _median([s.get("displacement_m") for s in scores]),
+        "median_probes": finite_median([s.get("probes") for s in scores]),
+        "median_lift_m": finite_median([s.get("lift_m") for s in scores]),
+        "median_object_displacement_m": finite_median([s.get("displacement_m") for s in scores]),
         "robot_seed": options.seed, "gains": gains_path or "nominal",
         "bucket": STANDARD_BUCKET, "targets": BALANCE_TARGETS,
     }

@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 
+from ubot5_experiments.framework import finite_median
+
 LIFT_MIN_M = 0.05
 SLIP_MAX_M = 0.01
 HOLD_MIN_S = 5.0
@@ -93,8 +95,7 @@ def score_trial(log) -> dict:
         "probes": len(log.records),
         "final_epsilon": (float(log.records[-1].epsilon) if log.records else float("nan")),
         "displacement_m": displacement,
-        "median_normal_error_deg": (float(np.median(errors["used"])) if errors["used"]
-                                    else float("nan")),
+        "median_normal_error_deg": finite_median(errors["used"]),
         "peak_probe_force_n": peak_probe_force,
         "lift_m": lift, "slip_m": slip, "hold_s": hold_s,
         "success": bool(success),

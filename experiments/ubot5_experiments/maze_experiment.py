@@ -46,6 +46,7 @@ from ubot5_experiments.framework import (
     ExperimentOptions,
     ExperimentResult,
     Progress,
+    finite_median,
     numeric_overrides,
 )
 
@@ -254,14 +255,14 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
     metrics = {
         "trials": trials, "successes": len(successes),
         "success_rate": len(successes) / trials,
-        "median_path_ratio": _median_or_nan(ratios),
+        "median_path_ratio": finite_median(ratios),
         "body_collisions": int(sum(r["body_collisions"] for r in results)),
         "mean_peak_contact_force_n": float(np.mean([r["peak_contact_force_n"]
                                                     for r in results])),
         "max_peak_contact_force_n": float(max(r["peak_contact_force_n"] for r in results)),
         "mean_peak_contact_force_10ms_n": float(np.mean([r["peak_contact_force_10ms_n"]
                                                          for r in results])),
-        "median_time_s": _median_or_nan([r["time_s"] for r in successes]),
+        "median_time_s": finite_median([r["time_s"] for r in successes]),
         "median_bumps": statistics.median(r["bumps"] for r in results),
         "turn_stalls": int(sum(r.get("turn_stalls", 0) for r in results)),
         "bump_shrinks": int(sum(r.get("bump_shrinks", 0) for r in results)),
@@ -269,7 +270,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "median_localized_error_m": statistics.median(
             r.get("localized_error_m", r["odometry_error_m"]) for r in results),
         "border_corrections": int(sum(r.get("border_corrections", 0) for r in results)),
-        "median_normal_error_deg": _median_or_nan(
+        "median_normal_error_deg": finite_median(
             [e for r in results for e in r.get("normal_errors_deg", [])]),
         "median_solve_ms": statistics.median(r["solve_ms_median"] for r in results),
         "time_limit_s": time_limit, "maze_seeds": seeds, "per_trial": results,
@@ -297,10 +298,6 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
                                           "bumps", "body collisions", "peak force [N]",
                                           "odometry error [m]"),
                             table_rows=rows, notes=notes, artifacts=artifacts)
-
-
-def _median_or_nan(values) -> float:
-    return statistics.median(values) if values else math.nan
 
 
 def _detail(r) -> str:
