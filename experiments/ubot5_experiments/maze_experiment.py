@@ -94,6 +94,7 @@ def _trial(args):
                "time_s": result.time_s, "driven_m": result.driven_m,
                "shortest_m": result.shortest_m, "path_ratio": result.path_ratio,
                "bumps": result.bumps, "turn_stalls": result.turn_stalls,
+               "side_touches": result.side_touches, "side_touch_log": result.side_touch_log,
                "bump_shrinks": result.bump_shrinks,
                "body_collisions": result.body_collisions,
                "body_collision_links": result.body_collision_links,
@@ -265,6 +266,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "median_time_s": finite_median([r["time_s"] for r in successes]),
         "median_bumps": statistics.median(r["bumps"] for r in results),
         "turn_stalls": int(sum(r.get("turn_stalls", 0) for r in results)),
+        "side_touches": int(sum(r.get("side_touches", 0) for r in results)),
         "bump_shrinks": int(sum(r.get("bump_shrinks", 0) for r in results)),
         "median_odometry_error_m": statistics.median(r["odometry_error_m"] for r in results),
         "median_localized_error_m": statistics.median(

@@ -124,6 +124,8 @@ class TrialResult:
     falls: int = 0
     touch_episodes: list = field(default_factory=list)  # end-effector contacts >= 3 N
     turn_stalls: int = 0  # turns in place that got nowhere (NavigatorConfig.turn_stall_s)
+    side_touches: int = 0  # side guards begun (NavigatorConfig.side_touch_force_n)
+    side_touch_log: list = field(default_factory=list)  # when, which arm, force [N], where
     bump_shrinks: int = 0  # no paths answered by shortening the bumps (HarmonicPlanner.plan)
     border_corrections: int = 0  # bumps on the border that moved the map-odom offset
     localized_error_m: float = math.nan  # |odometry + that offset - true| at the end [m]
@@ -389,6 +391,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         control_every = max(1, int(round(SAMPLE_RATE_HZ / settings.control_rate_hz)))
         odom_path = [pose()[:2]]
         correction_log = []
+        side_touch_log = []
         snapshots = []
         next_snapshot = 0.0
         k = 0
@@ -408,6 +411,12 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                 sensed_vec[arm] = sensed
                 event = detector.update(arm, now, sensed, cmd.endpoint_position_m)
                 navigator.on_sensed_force(arm, now, sensed, cmd.endpoint_position_m)
+                if navigator.stats.side_touches > len(side_touch_log):
+                    side_touch_log.append({
+                        "time_s": round(now, 2), "arm": arm,
+                        "sensed_xy_n": [round(float(v), 2) for v in sensed[:2]],
+                        "true_xy_m": [round(float(v), 3) for v in truth.path[-1]],
+                        "true_yaw_rad": round(truth.yaw(), 3)})
                 if event is not None:
                     truth.score_normal(f"{arm}_end_effector", event.contact_normal)
                     navigator.on_contact(event.contact_point_m, event.contact_normal, pose(),
@@ -461,6 +470,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
                    else navigator.state), falls=int(base.fallen),
             time_s=sim.time_s - t0, driven_m=driven, shortest_m=shortest_path_m(maze),
             bumps=navigator.stats.bumps, turn_stalls=navigator.stats.turn_stalls,
+            side_touches=navigator.stats.side_touches, side_touch_log=side_touch_log,
             bump_shrinks=planner.bump_shrinks,
             border_corrections=len(localizer.corrections),
             border_correction_log=correction_log, normal_errors_deg=truth.normal_errors_deg,

@@ -6,6 +6,8 @@ navigator_node:
     explore_speed_m_s: 0.045      # speed where it was not (impact force ~ speed) [m/s]
     explore_turn_rate_rad_s: 0.3  # turn rate limit there (end-effector sweep) [rad/s]
     explore_min_turn_radius_m: 0.0  # ... and no tighter a curve there (0: off) [m]
+    side_touch_force_n: 0.0   # a sphere pressed from outside this much: no turn that way (0: off) [N]
+    side_touch_clear_m: 0.45  # ... for this much forward travel [m]
     driven_ahead_m: 0.4           # the way ahead: this far along the heading ... [m]
     driven_tolerance_m: 0.1       # ... each point this close to the path driven [m]
     turn_gain_per_s: 1.5          # turn rate = gain x heading error [1/s]

@@ -773,3 +773,99 @@ def test_a_bump_on_the_border_corrects_drifted_odometry_and_the_goal_is_reached(
     assert math.hypot(robot.pose[0] - goal[0], robot.pose[1] - goal[1]) < 0.2
     np.testing.assert_allclose(guide.pose_in_map(odometry())[:2], robot.pose[:2], atol=0.01)
     assert guide.path_m.size == 0 or np.linalg.norm(guide.path_m[0] - odometry()[:2]) < 0.2
+
+
+class _FixedHeading:
+    """A guide that always points the same way (a streamline bending to one side)."""
+
+    def __init__(self, heading_rad):
+        self.heading_rad = heading_rad
+
+    def heading(self, x_m, y_m):
+        return self.heading_rad
+
+    def insert(self, contacts):
+        return len(contacts)
+
+    def replan(self, now_s, pose):
+        return True
+
+    def at_goal(self, x_m, y_m):
+        return False
+
+
+SPHERE_CENTRE_M = {1.0: [0.22, 0.19, 0.32], -1.0: [0.22, -0.19, 0.32]}  # left, right
+
+
+def _side_touch_run(side, heading_error_rad, force_n, touch_force_n=2.5, seconds=16.0):
+    """Exploring with the streamline `heading_error_rad` toward `side` (+1 left, -1 right),
+    the sphere on that side sensing `force_n` (x, y) [N] in the base frame for 0.5 s from
+    1 s: the turn rates [rad/s] and states at each cycle, and the distance driven [m]."""
+    nav = Navigator(_FixedHeading(side * heading_error_rad),
+                    NavigatorConfig(side_touch_force_n=touch_force_n, side_touch_clear_m=0.45))
+    robot = Kinematic()
+    nav.start(0.0, robot.pose)
+
+    def sense(t, robot, nav):
+        if 1.0 <= t < 1.5:
+            nav.on_sensed_force("arm", t, [force_n[0], force_n[1], 0.0], SPHERE_CENTRE_M[side])
+
+    outputs, _ = _run(nav, robot, seconds, on_step=sense)
+    return [(o.angular_rad_s, o.state, o.exploring) for o in outputs], nav
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_a_sphere_pressed_from_outside_holds_turns_toward_that_side_for_the_clearance(side):
+    """Driving where the way is new, the streamline bending 0.3 rad toward one side: it turns
+    that way until the sphere on that side is pressed inward (3 N toward the centre line,
+    0.5 N along x), then drives straight for 0.45 m (10 s at 0.045 m/s), then turns again."""
+    cycles, nav = _side_touch_run(side, 0.3, (0.5, -side * 3.0))
+    rates = [w for w, _, _ in cycles]
+    dt = 0.02
+    assert all(state == "driving" for _, state, _ in cycles[1:])
+    assert rates[40] * side > 0  # 0.8 s: turning toward that side
+    held = rates[int(2.0 / dt):int(10.5 / dt)]
+    assert max(abs(w) for w in held) == 0.0  # after the ramp down: straight
+    assert rates[int(12.5 / dt)] * side > 0  # 0.45 m later it turns that way again
+    assert nav.stats.side_touches == 1
+
+
+@pytest.mark.parametrize("force_n, why", [
+    ((-4.0, 3.0), "mostly along x: a wall ahead, for the contact detector"),
+    ((0.3, -3.0), "pushing the sphere outward (the sweep's lag coming in)"),
+    ((0.3, 2.0), "under side_touch_force_n"),
+])
+def test_forces_that_are_no_side_touch_leave_the_turns_free(force_n, why):
+    """The right side (-1): the force's y part toward the centre line is +y there."""
+    cycles, nav = _side_touch_run(-1.0, 0.3, force_n)
+    rates = [w for w, _, _ in cycles]
+    assert all(w < 0 for w in rates[int(2.0 / 0.02):int(10.5 / 0.02)]), why
+    assert nav.stats.side_touches == 0
+
+
+def test_no_side_guard_when_off():
+    cycles, nav = _side_touch_run(-1.0, 0.3, (0.5, 3.0), touch_force_n=0.0)
+    assert all(w < 0 for w, _, _ in cycles[int(2.0 / 0.02):])
+    assert nav.stats.side_touches == 0
+
+
+def test_a_side_guard_drives_on_instead_of_turning_in_place_toward_that_side():
+    """The streamline 1.2 rad to the right (beyond turn_in_place_rad 0.7): touched on the
+    right before the error grew, it drives straight on for 0.45 m rather than turn in place
+    to the right; then it turns in place."""
+    nav = Navigator(_FixedHeading(-0.3), NavigatorConfig(side_touch_force_n=2.5))
+    robot = Kinematic()
+    nav.start(0.0, robot.pose)
+    _run(nav, robot, 1.0)
+    nav.on_sensed_force("right", 1.0, [0.5, 3.0, 0.0], SPHERE_CENTRE_M[-1.0])
+    nav.guide.heading_rad = robot.pose[2] - 1.2
+    outputs, _ = _run(nav, robot, 9.0, t0=1.0)
+    assert all(o.state == "driving" and o.angular_rad_s == pytest.approx(0.0, abs=1e-9)
+               for o in outputs[50:])
+    outputs, _ = _run(nav, robot, 3.0, t0=10.0)
+    assert outputs[-1].state == "turning" and outputs[-1].angular_rad_s < 0
+
+
+def test_a_side_guard_needs_a_clearance():
+    with pytest.raises(NavigatorError):
+        NavigatorConfig(side_touch_force_n=2.5, side_touch_clear_m=0.0)

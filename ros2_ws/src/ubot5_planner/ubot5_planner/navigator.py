@@ -11,8 +11,10 @@ goal behind the robot is as far either way round: the sign of a heading error ne
 flips with odometry noise, and following it reverses turns mid-way); the turn rate is capped
 at `explore_turn_rate_rad_s` where the way is new (the end-effectors, 0.24 m from the
 centre, sweep into unknown walls too), and there to a curve no tighter than
-`explore_min_turn_radius_m` (off by default); ramps the speed references linearly. On a bump (a
-contact event from a compliant end-effector) it stops (braking at `bump_decel_m_s2`) and
+`explore_min_turn_radius_m` (off by default), and not toward a side whose sphere was pressed
+from outside for `side_touch_clear_m` of travel (`side_touch_force_n`, off by default: a wall
+end beside the arm, under the contact threshold); ramps the speed references linearly. On a
+bump (a contact event from a compliant end-effector) it stops (braking at `bump_decel_m_s2`) and
 backs up by odometry along the path it drove forward before the bump, less the stretches
 earlier back-ups reversed along (the rear steered onto it, gain
 `backup_turn_gain_per_s`, at most `backup_max_turn_rate_rad_s`, turning in place where the
@@ -83,6 +85,15 @@ class NavigatorConfig:
     # 1.5 m or more the forearm (0.15 m ahead, 0.22 m out) stays inside the strip the swept
     # spheres (0.22 m ahead, out to 0.23 m) felt (README issue 6, "Careful exploring")
     explore_min_turn_radius_m: float = 0.0
+    # A sphere pressed from its outer side while exploring (the horizontal sensed force's
+    # part toward the body's centre line at least side_touch_force_n and at least its part
+    # along x; under the contact threshold it is no bump): something stands beside the arm,
+    # a wall end a turn toward that side would bring in to the forearm and wheel (README
+    # issue 6, maze 15). No turn toward that side, neither on the drive nor in place, for
+    # the next side_touch_clear_m of forward travel, from the sphere past the wheels
+    # (0: off; needs on_sensed_force)
+    side_touch_force_n: float = 0.0
+    side_touch_clear_m: float = 0.45
     driven_ahead_m: float = 0.4  # the way ahead: this far along the heading ...
     driven_tolerance_m: float = 0.1  # ... each point this close to the path driven so far
     turn_gain_per_s: float = 1.5
@@ -149,6 +160,8 @@ class NavigatorConfig:
             raise NavigatorError("max_backup_distance_m must be >= backup_distance_m")
         if self.approach_speed_m_s <= 0 or self.explore_speed_m_s <= 0:
             raise NavigatorError("approach_speed_m_s and explore_speed_m_s must be > 0")
+        if self.side_touch_force_n > 0 and self.side_touch_clear_m <= 0:
+            raise NavigatorError("side_touch_clear_m must be > 0 with side_touch_force_n on")
 
 
 @dataclass
@@ -187,6 +200,7 @@ class NavigatorStats:
     replans: int = 0
     inserted_contacts: int = 0
     turn_stalls: int = 0  # turns in place that got nowhere (see NavigatorConfig.turn_stall_s)
+    side_touches: int = 0  # side guards begun (see NavigatorConfig.side_touch_force_n)
 
 
 class PlannerGuide:
@@ -292,6 +306,8 @@ class Navigator:
         self._turn_forced = False  # ... kept to the end of the turn (after a turn stall)
         self._backup_straight = False  # this back-up reverses straight (its turn was blocked)
         self._turn_progress: tuple[float, float] | None = None  # (yaw [rad], since [s])
+        # side (+1 left, -1 right) -> forward travel left before turns toward it are free [m]
+        self._side_guards: dict[float, float] = {}
 
     # -- commands ----------------------------------------------------------------------------
     def start(self, now_s: float, pose) -> None:
@@ -339,7 +355,9 @@ class Navigator:
         if self._last_pose is not None:
             last_x, last_y, last_yaw = self._last_pose
             mid_yaw = last_yaw + math.remainder(yaw - last_yaw, 2 * math.pi) / 2
-            self._along_m += (x - last_x) * math.cos(mid_yaw) + (y - last_y) * math.sin(mid_yaw)
+            step_along = (x - last_x) * math.cos(mid_yaw) + (y - last_y) * math.sin(mid_yaw)
+            self._along_m += step_along
+            self._clear_side_guards(step_along)
         self._last_pose, self._last_time = (x, y, yaw), now_s
         if self.state != "idle":
             _extend_path(self._driven, x, y)
@@ -408,6 +426,7 @@ class Navigator:
                     and self.wall_clearance_m(x, y) >= c.turn_clearance_m):
                 self.stats.inserted_contacts += self.guide.insert(self._contacts)
                 self._contacts.clear()
+                self._side_guards.clear()  # the bump's walls are in the grid now
                 self._replan(now_s, (x, y, yaw))
                 replanned = True
             elif not in_place:
@@ -433,12 +452,16 @@ class Navigator:
             return 0.0, 0.0
         error = math.remainder(heading - yaw, 2 * math.pi)
         c = self.config
-        if self.state == "driving" and abs(error) > c.turn_in_place_rad:
+        toward_guard = math.copysign(1.0, error) in self._side_guards
+        if self.state == "driving" and abs(error) > c.turn_in_place_rad and not toward_guard:
             self._set("turning", now_s, "turning in place")
         elif self.state == "turning" and abs(error) < c.resume_drive_rad:
             self._set("driving", now_s, "following the streamline")
         if self.state == "turning":
-            return 0.0, self._turn_in_place_rate(error)
+            rate = self._turn_in_place_rate(error)
+            if math.copysign(1.0, rate) not in self._side_guards:
+                return 0.0, rate
+            self._set("driving", now_s, "side touched: no turn that way yet")
         known = self.driven_ahead(x, y, yaw)
         self._exploring = not known
         speed = c.cruise_speed_m_s if known else min(c.explore_speed_m_s, c.cruise_speed_m_s)
@@ -449,23 +472,54 @@ class Navigator:
         if not known and c.explore_min_turn_radius_m > 0:
             w_max = min(w_max, speed / c.explore_min_turn_radius_m)
         w = float(np.clip(c.turn_gain_per_s * error, -w_max, w_max))
+        if w != 0.0 and math.copysign(1.0, w) in self._side_guards:
+            w = 0.0
         return speed, w
 
     def on_sensed_force(self, arm: str, stamp_s: float, force_n, end_effector_centre_m) -> None:
         """An end-effector's sensed force [N] (3,; the horizontal part is used) and its centre
         [m] (3,), base frame, every control cycle: evidence for `stall_attribution_n`."""
         c = self.config
-        if c.stall_attribution_n <= 0:
+        if c.stall_attribution_n <= 0 and c.side_touch_force_n <= 0:
             return
         f = np.asarray(force_n, dtype=float)
         centre = np.asarray(end_effector_centre_m, dtype=float)
         if f.shape != (3,) or centre.shape != (3,) or not (
                 np.isfinite(f).all() and np.isfinite(centre).all() and math.isfinite(stamp_s)):
             raise NavigatorError("sensed force: need a finite 3-vector force, centre and stamp")
+        if c.side_touch_force_n > 0:
+            self._side_touch(f, centre)
+        if c.stall_attribution_n <= 0:
+            return
         window = self._sensed.setdefault(arm, deque())
         window.append((float(stamp_s), f[:2].copy(), centre.copy()))
         while window[0][0] < stamp_s - c.drive_stall_s - 1.0:
             window.popleft()
+
+    def _side_touch(self, force_n: np.ndarray, centre_m: np.ndarray) -> None:
+        """A side guard (see `side_touch_force_n`) when the sphere at `centre_m` is pressed
+        from its outer side while exploring."""
+        c = self.config
+        if self.state != "driving" or not self._exploring:
+            return
+        side = 1.0 if centre_m[1] >= 0 else -1.0
+        inward = -side * force_n[1]
+        if inward < c.side_touch_force_n or inward < abs(force_n[0]):
+            return
+        if side not in self._side_guards:
+            self.stats.side_touches += 1
+            self.message = (f"pressed from the {'left' if side > 0 else 'right'} side: no turn "
+                            f"that way for {c.side_touch_clear_m:.2f} m")
+        self._side_guards[side] = c.side_touch_clear_m
+
+    def _clear_side_guards(self, step_along_m: float) -> None:
+        """Forward travel [m] (negative: reversing, which leaves the guards) wears them off."""
+        if step_along_m <= 0 or not self._side_guards:
+            return
+        for side in list(self._side_guards):
+            self._side_guards[side] -= step_along_m
+            if self._side_guards[side] <= 0:
+                del self._side_guards[side]
 
     def _stall_bump(self, now_s: float, pose) -> None:
         """A drive stall as a bump: at the end-effector whose sensed force changed most over

@@ -8,8 +8,9 @@ Topics (relative names):
   in   planner/path       nav_msgs/Path: the streamline to follow
   in   planner/goals      geometry_msgs/PoseArray (transient local): arrival check
   in   {left,right}_arm/compliance_state  ubot5_interfaces/ComplianceState (sensor QoS; only
-       with `stall_attribution_n` > 0): each compliant arm's sensed force, to put a stall at
-       the end-effector whose force changed
+       with `stall_attribution_n` or `side_touch_force_n` > 0): each compliant arm's sensed
+       force, to put a stall at the end-effector whose force changed, and to hold turns away
+       from a side whose sphere was pressed from outside
   out  cmd_vel            geometry_msgs/Twist (reliable): body twist, at `control_rate_hz`
   out  navigator/status   ubot5_interfaces/NavigatorStatus: on change and at 2 Hz
   out  joint_position_commands  sensor_msgs/JointState: the bumper posture on start
@@ -100,6 +101,8 @@ class NavigatorNode(Node):
                 explore_speed_m_s=p["explore_speed_m_s"], driven_ahead_m=p["driven_ahead_m"],
                 explore_turn_rate_rad_s=p["explore_turn_rate_rad_s"],
                 explore_min_turn_radius_m=p["explore_min_turn_radius_m"],
+                side_touch_force_n=p["side_touch_force_n"],
+                side_touch_clear_m=p["side_touch_clear_m"],
                 driven_tolerance_m=p["driven_tolerance_m"],
                 max_turn_rate_rad_s=p["max_turn_rate_rad_s"],
                 turn_in_place_rad=p["turn_in_place_rad"], resume_drive_rad=p["resume_drive_rad"],
@@ -148,7 +151,7 @@ class NavigatorNode(Node):
         self.create_subscription(ContactEvent, "contact_events", self._on_contact, EVENT_QOS)
         self.create_subscription(Path, "planner/path", self._on_path, PATH_QOS)
         self.create_subscription(PoseArray, "planner/goals", self._on_goals, LATCHED_QOS)
-        if config.stall_attribution_n > 0:
+        if config.stall_attribution_n > 0 or config.side_touch_force_n > 0:
             for arm in ("left", "right"):
                 self.create_subscription(ComplianceState, f"{arm}_arm/compliance_state",
                                          self._on_compliance_state, qos_profile_sensor_data)
@@ -194,6 +197,15 @@ class NavigatorNode(Node):
                                                  "than this: turn rate <= speed / radius "
                                                  "(0: off) [m]",
                                                  0.0, 100.0),
+            "side_touch_force_n": declare(
+                "side_touch_force_n", d.side_touch_force_n,
+                "while exploring, a sphere pressed from its outer side by at least this much "
+                "(the sensed force's part toward the centre line, at least its part along x; "
+                "the compliance controller's {arm}_arm/compliance_state) forbids turns toward "
+                "that side for side_touch_clear_m of forward travel (0: off) [N]", 0.0, 50.0),
+            "side_touch_clear_m": declare(
+                "side_touch_clear_m", d.side_touch_clear_m,
+                "see side_touch_force_n: the forward travel that ends it [m]", 0.01, 5.0),
             "driven_ahead_m": declare("driven_ahead_m", d.driven_ahead_m,
                                       "the way ahead checked against the path driven "
                                       "(0: always cruise) [m]", 0.0, 5.0),
@@ -333,7 +345,8 @@ class NavigatorNode(Node):
         self.guide.set_goals([(p.position.x, p.position.y) for p in msg.poses])
 
     def _on_compliance_state(self, msg: ComplianceState) -> None:
-        """A compliant arm's sensed force (minus the spring force) for the stall attribution."""
+        """A compliant arm's sensed force (minus the spring force) for the stall attribution
+        and the side guard."""
         if not self._running or msg.mode != "compliant" or msg.arm not in ("left", "right"):
             return
         f, c = msg.spring_force_n, msg.endpoint_position
