@@ -13,9 +13,6 @@ navigator_node:
                                # from its outer end (7.6 s)
     explore_min_turn_radius_m: 1.5  # turn rate there <= 0.0043 rad/s: the arms' sides stay
                                     # inside the strip the spheres swept [m]
-    side_touch_force_n: 2.5   # a sphere pressed from outside (a wall end beside the arm:
-                              # maze 15's forearm) holds turns that way for 0.45 m; the
-                              # sweep's own lag reads <= 1 N inward [N]
     drive_stall_s: 5.0        # 1 cm of progress takes 1.5 s at that speed [s]
     sweep_period_s: 8.64      # sideways 0.04 m/s (2 x 0.15 m / (8.64 - 1) s) [s]
     sweep_reversal_s: 1.0     # at constant speed across, reversing in 1 s [s]
