@@ -512,17 +512,14 @@ def test_curve_where_the_way_is_new_is_no_tighter_than_the_explore_radius():
     assert max(free) == pytest.approx(c.explore_turn_rate_rad_s, abs=1e-6)
 
 
-class _GoalBehind:
-    """A guide whose goal lies straight behind the robot's start, the heading it gives
-    wobbling +-0.05 rad about 180 deg every 0.2 s (odometry noise), so the sign of the
-    heading error flips until the robot has turned."""
+class _FixedHeading:
+    """A guide that always points the same way (a streamline bending to one side)."""
 
-    def __init__(self):
-        self.calls = 0
+    def __init__(self, heading_rad):
+        self.heading_rad = heading_rad
 
     def heading(self, x_m, y_m):
-        self.calls += 1
-        return math.pi + (0.05 if (self.calls // 10) % 2 else -0.05)
+        return self.heading_rad
 
     def insert(self, contacts):
         return len(contacts)
@@ -532,6 +529,20 @@ class _GoalBehind:
 
     def at_goal(self, x_m, y_m):
         return False
+
+
+class _GoalBehind(_FixedHeading):
+    """A guide whose goal lies straight behind the robot's start, the heading it gives
+    wobbling +-0.05 rad about 180 deg every 0.2 s (odometry noise), so the sign of the
+    heading error flips until the robot has turned."""
+
+    def __init__(self):
+        super().__init__(math.pi)
+        self.calls = 0
+
+    def heading(self, x_m, y_m):
+        self.calls += 1
+        return self.heading_rad + (0.05 if (self.calls // 10) % 2 else -0.05)
 
 
 @pytest.mark.parametrize("commit_rad, turns", [(1.6, True), (0.0, True), (math.pi, False)])
@@ -773,25 +784,6 @@ def test_a_bump_on_the_border_corrects_drifted_odometry_and_the_goal_is_reached(
     assert math.hypot(robot.pose[0] - goal[0], robot.pose[1] - goal[1]) < 0.2
     np.testing.assert_allclose(guide.pose_in_map(odometry())[:2], robot.pose[:2], atol=0.01)
     assert guide.path_m.size == 0 or np.linalg.norm(guide.path_m[0] - odometry()[:2]) < 0.2
-
-
-class _FixedHeading:
-    """A guide that always points the same way (a streamline bending to one side)."""
-
-    def __init__(self, heading_rad):
-        self.heading_rad = heading_rad
-
-    def heading(self, x_m, y_m):
-        return self.heading_rad
-
-    def insert(self, contacts):
-        return len(contacts)
-
-    def replan(self, now_s, pose):
-        return True
-
-    def at_goal(self, x_m, y_m):
-        return False
 
 
 SPHERE_CENTRE_M = {1.0: [0.22, 0.19, 0.32], -1.0: [0.22, -0.19, 0.32]}  # left, right
