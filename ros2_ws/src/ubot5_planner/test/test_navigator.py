@@ -792,7 +792,7 @@ SPHERE_CENTRE_M = {1.0: [0.22, 0.19, 0.32], -1.0: [0.22, -0.19, 0.32]}  # left, 
 def _side_touch_run(side, heading_error_rad, force_n, touch_force_n=2.5, seconds=16.0):
     """Exploring with the streamline `heading_error_rad` toward `side` (+1 left, -1 right),
     the sphere on that side sensing `force_n` (x, y) [N] in the base frame for 0.5 s from
-    1 s: the turn rates [rad/s] and states at each cycle, and the distance driven [m]."""
+    1 s: (turn rate [rad/s], state, exploring) at each cycle, and the navigator."""
     nav = Navigator(_FixedHeading(side * heading_error_rad),
                     NavigatorConfig(side_touch_force_n=touch_force_n, side_touch_clear_m=0.45))
     robot = Kinematic()
