@@ -96,6 +96,7 @@ def _trial(args):
                "bumps": result.bumps, "turn_stalls": result.turn_stalls,
                "side_touches": result.side_touches, "side_touch_log": result.side_touch_log,
                "bump_shrinks": result.bump_shrinks,
+               "bump_growths": result.bump_growths,
                "body_collisions": result.body_collisions,
                "body_collision_links": result.body_collision_links,
                "body_collision_episodes": result.body_collision_episodes,
@@ -268,6 +269,7 @@ def run(options: ExperimentOptions, progress: Progress) -> ExperimentResult:
         "turn_stalls": int(sum(r.get("turn_stalls", 0) for r in results)),
         "side_touches": int(sum(r.get("side_touches", 0) for r in results)),
         "bump_shrinks": int(sum(r.get("bump_shrinks", 0) for r in results)),
+        "bump_growths": int(sum(r.get("bump_growths", 0) for r in results)),
         "median_odometry_error_m": statistics.median(r["odometry_error_m"] for r in results),
         "median_localized_error_m": statistics.median(
             r.get("localized_error_m", r["odometry_error_m"]) for r in results),

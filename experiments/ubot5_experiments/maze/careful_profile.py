@@ -4,7 +4,7 @@ graph's parameters) as the in-process maze trial's overrides, so both run the sa
 Node parameters map to the cores' fields by name: the navigator node's `sweep_*` to
 ArmSweepConfig (prefix dropped), its others to NavigatorConfig, the compliance node's to
 ComplianceConfig, the force estimator node's `contact_on_threshold_n` and the planner node's
-`border_localization` to TrialSettings.
+`border_localization` and `repeat_growth_m` to TrialSettings.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ FILE_NAME = "careful_exploring.yaml"
 TIME_LIMIT_S = 3600.0  # the crossings take ~6x the default's (README, "Careful exploring")
 SWEEP_PREFIX = "sweep_"
 TRIAL_PARAMETERS = {"force_estimator_node": ("contact_on_threshold_n",),
-                    "planner_node": ("border_localization",),
+                    "planner_node": ("border_localization", "repeat_growth_m"),
                     "compliance_controller_node": ("contact_sliding_window_s",)}
 
 

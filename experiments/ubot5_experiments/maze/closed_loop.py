@@ -95,6 +95,9 @@ class TrialSettings:
     # Correct the odometry by bumps on the grid's border (the planner's border_localizer, the
     # planner node's `border_localization`), its inner face the maze walls' half-thickness in
     border_localization: bool = False
+    # A bump where the grid had one goes in with its footprint grown (the planner node's
+    # `repeat_growth_m`, HarmonicPlanner); 0: off
+    repeat_growth_m: float = 0.0
 
 
 @dataclass
@@ -127,6 +130,7 @@ class TrialResult:
     side_touches: int = 0  # side guards begun (NavigatorConfig.side_touch_force_n)
     side_touch_log: list = field(default_factory=list)  # when, which arm, force [N], where
     bump_shrinks: int = 0  # no paths answered by shortening the bumps (HarmonicPlanner.plan)
+    bump_growths: int = 0  # repeated bumps put in grown (HarmonicPlanner, repeat_growth_m)
     border_corrections: int = 0  # bumps on the border that moved the map-odom offset
     localized_error_m: float = math.nan  # |odometry + that offset - true| at the end [m]
     # each border correction: time [s], border, miss [m], and the true position error [m]
@@ -361,7 +365,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
         size = maze.size_m
         geometry = GridGeometry(size, size, size / settings.grid_cells, maze.origin_m[0],
                                 maze.origin_m[1])
-        planner = HarmonicPlanner(geometry)
+        planner = HarmonicPlanner(geometry, repeat_growth_m=settings.repeat_growth_m)
         planner.set_goals([maze.goal_m])
         planner.set_start(*maze.start_m)
         config = NavigatorConfig(**settings.navigator)
@@ -472,6 +476,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             bumps=navigator.stats.bumps, turn_stalls=navigator.stats.turn_stalls,
             side_touches=navigator.stats.side_touches, side_touch_log=side_touch_log,
             bump_shrinks=planner.bump_shrinks,
+            bump_growths=planner.bump_growths,
             border_corrections=len(localizer.corrections),
             border_correction_log=correction_log, normal_errors_deg=truth.normal_errors_deg,
             localized_error_m=float(np.linalg.norm(

@@ -16,6 +16,8 @@ planner_node:
     footprint_radius_m: 0.27   # bump ellipse: semi-minor axis (dilation) [m]
     patch_half_length_m: 0.25  # ... semi-major = this + footprint radius [m]
     no_path_patch_half_length_m: 0.0  # no path: all bumps again with this patch (< 0: off) [m]
+    repeat_growth_m: 0.0       # a bump where the grid had one: footprint grown by this (0: off) [m]
+    repeat_growth_max_m: 0.16  # ... up to this much [m]
     goal_x_m: .nan             # initial goal (NaN: set one with planner/set_goals)
     goal_y_m: .nan
     path_rate_hz: 2.0          # streamline from the latest odometry pose [Hz]

@@ -74,3 +74,78 @@ def test_a_path_needs_no_second_try():
 def test_a_no_path_patch_longer_than_the_bumps_is_refused():
     with pytest.raises(BumpError):
         HarmonicPlanner(sizing=EllipseSizing(0.27, 0.1), no_path_patch_half_length_m=0.2)
+
+
+def _obstacle_reach_m(planner: HarmonicPlanner, x_m: float) -> float:
+    """How far below y = 0 the sensed obstacle reaches in the column at x [m]."""
+    xs, ys = planner.geometry.cell_centres()
+    col = int(np.argmin(np.abs(xs - x_m)))
+    rows = np.flatnonzero(planner.grid.labels[:, col] == SENSED)
+    return float(-ys[rows].min()) if rows.size else 0.0
+
+
+def test_a_repeated_bump_goes_in_as_before_without_growth():
+    planner = _planner()
+    first = planner.insert_obstacle((0.0, 0.0), (0.0, -1.0))
+    assert planner.insert_obstacle((0.02, 0.0), (0.0, -1.0)) < 0.1 * first
+    assert _obstacle_reach_m(planner, 0.0) == pytest.approx(
+        planner.sizing.footprint_radius_m, abs=planner.geometry.resolution_m)
+    assert planner.bump_growths == 0
+
+
+def test_repeated_bumps_grow_the_footprint_step_by_step_up_to_the_cap():
+    planner = _planner(repeat_growth_m=0.08, repeat_growth_max_m=0.16)
+    planner.insert_obstacle((0.0, 0.0), (0.0, -1.0))
+    reach = [_obstacle_reach_m(planner, 0.0)]
+    added = []
+    for _ in range(3):
+        added.append(planner.insert_obstacle((0.02, 0.0), (0.0, -1.0)))
+        reach.append(_obstacle_reach_m(planner, 0.0))
+    res = planner.geometry.resolution_m
+    assert reach[0] == pytest.approx(planner.sizing.footprint_radius_m, abs=res)
+    assert reach[1] == pytest.approx(reach[0] + 0.08, abs=res)
+    assert reach[2] == pytest.approx(reach[0] + 0.16, abs=res)
+    assert reach[3] == reach[2]  # at the cap: nothing more
+    assert added[0] > 0 and added[1] > 0 and added[2] == 0
+    assert planner.bump_growths == 3
+
+
+def test_a_new_bump_is_not_grown():
+    planner = _planner(repeat_growth_m=0.08)
+    planner.insert_obstacle((0.0, 0.0), (0.0, -1.0))
+    planner.insert_obstacle((0.02, 0.0), (0.0, -1.0))  # grown by 0.08
+    planner.insert_obstacle((1.5, 0.0), (0.0, -1.0))  # a new wall: as sized
+    assert planner.bump_growths == 1
+    assert _obstacle_reach_m(planner, 1.5) == pytest.approx(
+        planner.sizing.footprint_radius_m, abs=planner.geometry.resolution_m)
+
+
+def test_the_no_path_second_try_puts_grown_bumps_in_again_ungrown():
+    planner = _planner(repeat_growth_m=0.08)
+    _wall_with_an_opening(planner)
+    planner.insert_obstacle((GAP_HALF_M, 0.0), (0.0, -1.0))
+    assert planner.bump_growths == 1
+    plan = planner.plan(0.0, -2.0)
+    assert not plan.no_path and planner.bump_shrinks == 1
+    assert _obstacle_reach_m(planner, GAP_HALF_M) == pytest.approx(
+        planner.sizing.footprint_radius_m, abs=planner.geometry.resolution_m)
+
+
+def test_reset_and_configure_forget_the_growths():
+    planner = _planner(repeat_growth_m=0.08)
+    planner.insert_obstacle((0.0, 0.0), (0.0, -1.0))
+    planner.insert_obstacle((0.0, 0.0), (0.0, -1.0))
+    planner.reset()
+    planner.insert_obstacle((0.0, 0.0), (0.0, -1.0))
+    assert _obstacle_reach_m(planner, 0.0) == pytest.approx(
+        planner.sizing.footprint_radius_m, abs=planner.geometry.resolution_m)
+    planner.configure(planner.geometry)
+    planner.insert_obstacle((0.0, 0.0), (0.0, -1.0))
+    assert planner.bump_growths == 1
+
+
+@pytest.mark.parametrize("growth, cap", [(-0.01, 0.16), (0.2, 0.16), (0.08, float("inf")),
+                                         (float("nan"), 0.16)])
+def test_bad_repeat_growth_is_refused(growth, cap):
+    with pytest.raises(BumpError):
+        HarmonicPlanner(repeat_growth_m=growth, repeat_growth_max_m=cap)

@@ -6,10 +6,18 @@ a wall patch `patch_half_length_m` either side of it. Where the patch is wrong, 
 end beside an opening, the ellipses can close a real way through. So when the grid leaves
 no path, the planner puts every bump in again with the shorter `no_path_patch_half_length_m`
 patch and plans once more; the footprint dilation stays. Only when that frees no cell does
-"no path" stand."""
+"no path" stand.
+
+A bump inside the bumps already in the grid (its ellipse adds under `REPEAT_NEW_FRACTION` of
+its cells) says the robot met a wall the grid had: the footprint dilation left the
+streamline too close to it there (the end-effectors reach past the footprint), and the same
+plan would meet it again. With `repeat_growth_m` > 0 such a bump goes in with its footprint
+radius grown by that much over the largest growth of the bumps within a footprint radius of
+it, up to `repeat_growth_max_m`; the no-path second try puts it in again ungrown."""
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -22,8 +30,10 @@ from ubot5_planner.bump_obstacles import (
     ellipse_mask,
 )
 from ubot5_planner.harmonic_solver import FactorCache, LogPotential, solve_log_potential
-from ubot5_planner.occupancy_grid import SENSED, GridError, GridGeometry, OccupancyGrid
+from ubot5_planner.occupancy_grid import FREE, SENSED, GridError, GridGeometry, OccupancyGrid
 from ubot5_planner.potential_field import NoPathError, PotentialField
+
+REPEAT_NEW_FRACTION = 0.1  # a bump whose ellipse adds fewer of its cells is a repeat
 
 
 @dataclass
@@ -39,9 +49,18 @@ class Plan:
 class HarmonicPlanner:
     def __init__(self, geometry: GridGeometry | None = None,
                  sizing: EllipseSizing | None = None,
-                 no_path_patch_half_length_m: float | None = 0.0):
+                 no_path_patch_half_length_m: float | None = 0.0,
+                 repeat_growth_m: float = 0.0, repeat_growth_max_m: float = 0.16):
         """`no_path_patch_half_length_m` [m]: the patch of the bumps put in again when the
-        grid leaves no path (None: no second try); at most the sizing's patch."""
+        grid leaves no path (None: no second try); at most the sizing's patch.
+        `repeat_growth_m` [m] (0: off) and its cap `repeat_growth_max_m` [m]: the footprint
+        radius a repeated bump adds (module docstring)."""
+        if not (0 <= repeat_growth_m <= repeat_growth_max_m and math.isfinite(repeat_growth_max_m)):
+            raise BumpError(f"repeat growth {repeat_growth_m} m must be >= 0 and at most its "
+                            f"cap {repeat_growth_max_m} m (finite)")
+        self.repeat_growth_m = float(repeat_growth_m)
+        self.repeat_growth_max_m = float(repeat_growth_max_m)
+        self.bump_growths = 0  # repeated bumps put in grown
         self.sizing = sizing or EllipseSizing()
         self.no_path_sizing: EllipseSizing | None = None
         if no_path_patch_half_length_m is not None:
@@ -57,6 +76,7 @@ class HarmonicPlanner:
         self._factors = FactorCache()  # re-solves after a bump re-factor only what changed
         self.last_solve_s = 0.0
         self.bumps: list[tuple[tuple[float, float], tuple[float, float]]] = []
+        self._growths_m: list[float] = []  # per bump: the footprint radius it added [m]
 
     @property
     def geometry(self) -> GridGeometry:
@@ -68,6 +88,7 @@ class HarmonicPlanner:
         old = self.grid
         self.grid = OccupancyGrid(geometry)
         self.bumps.clear()
+        self._growths_m.clear()
         self._field = None
         self._factors.clear()
         dropped = []
@@ -102,16 +123,36 @@ class HarmonicPlanner:
         """Forget sensed obstacles (start and goals stay)."""
         self.grid.clear_sensed()
         self.bumps.clear()
+        self._growths_m.clear()
         self._field = None
 
     def insert_obstacle(self, point_m, normal) -> int:
-        """An ellipse at a contact (grid frame); returns the number of free cells it took."""
-        added = self.grid.add_sensed_obstacle(
-            ellipse_mask(self.geometry, point_m, normal, self.sizing))
+        """An ellipse at a contact (grid frame), grown when it repeats a bump (module
+        docstring); returns the number of free cells it took."""
+        mask = ellipse_mask(self.geometry, point_m, normal, self.sizing)
+        growth_m = self._repeat_growth_m(point_m, mask)
+        if growth_m > 0:
+            mask = ellipse_mask(self.geometry, point_m, normal, EllipseSizing(
+                self.sizing.footprint_radius_m + growth_m, self.sizing.patch_half_length_m))
+            self.bump_growths += 1
+        added = self.grid.add_sensed_obstacle(mask)
         self.bumps.append(((float(point_m[0]), float(point_m[1])),
                            (float(normal[0]), float(normal[1]))))
+        self._growths_m.append(growth_m)
         self._field = None
         return added
+
+    def _repeat_growth_m(self, point_m, mask: np.ndarray) -> float:
+        """The footprint radius [m] a bump with this ellipse adds: 0 unless it repeats."""
+        cells = np.count_nonzero(mask)
+        if self.repeat_growth_m <= 0 or cells == 0:
+            return 0.0
+        if np.count_nonzero(mask & (self.grid.labels == FREE)) >= REPEAT_NEW_FRACTION * cells:
+            return 0.0
+        near = [g for (p, _), g in zip(self.bumps, self._growths_m)
+                if math.hypot(p[0] - point_m[0], p[1] - point_m[1])
+                <= self.sizing.footprint_radius_m]
+        return min(max(near, default=0.0) + self.repeat_growth_m, self.repeat_growth_max_m)
 
     def insert_contact(self, contact_point_base_m, contact_normal_base, robot_pose) -> int:
         """A contact in the base frame at robot pose (x [m], y [m], yaw [rad]) in the grid."""

@@ -84,7 +84,8 @@ class PlannerNode(Node):
             sizing = EllipseSizing(p["footprint_radius_m"], p["patch_half_length_m"])
             no_path_patch = p["no_path_patch_half_length_m"]
             self.planner = HarmonicPlanner(geometry, sizing,
-                                           no_path_patch if no_path_patch >= 0 else None)
+                                           no_path_patch if no_path_patch >= 0 else None,
+                                           p["repeat_growth_m"], p["repeat_growth_max_m"])
             localizer_config = BorderLocalizerConfig(
                 enabled=p["border_localization"],
                 border_inset_m=p["border_inset_m"],
@@ -165,6 +166,15 @@ class PlannerNode(Node):
                 "when the bumps leave no path, all are put in again with this patch half-length "
                 "and the plan tried once more [m]; at most patch_half_length_m; negative: no "
                 "second try", -1.0, 5.0),
+            "repeat_growth_m": declare(
+                "repeat_growth_m", 0.0,
+                "a bump inside the bumps already in the grid goes in with its footprint radius "
+                "grown by this over the largest growth of the bumps near it [m]; 0: off",
+                0.0, 1.0),
+            "repeat_growth_max_m": declare(
+                "repeat_growth_max_m", 0.16,
+                "the most a repeated bump's footprint radius grows [m]; at least "
+                "repeat_growth_m", 0.0, 1.0),
             "goal_x_m": declare("goal_x_m", math.nan,
                                 "initial goal x in the grid frame [m] (NaN: none; more goals "
                                 "through planner/set_goals)"),
@@ -228,13 +238,15 @@ class PlannerNode(Node):
         normal = [msg.contact_normal.x, msg.contact_normal.y, msg.contact_normal.z]
         try:
             self._localize(point, normal, pose)
+            growths = self.planner.bump_growths
             added = self.planner.insert_contact(point, normal,
                                                 self._localizer.pose_in_map(pose))
         except (BumpError, LocalizerError) as exc:
             self._warn("bump", f"contact not inserted: {exc}")
             return
+        grown = (", a repeat: footprint grown" if self.planner.bump_growths != growths else "")
         self.get_logger().info(f"{msg.arm} {msg.source} contact: ellipse inserted ({added} "
-                               "cells)")
+                               f"cells{grown})")
         self._changed()
 
     def _localize(self, point_base, normal_base, pose_odom) -> None:
