@@ -273,3 +273,38 @@ def test_a_bump_on_the_border_corrects_the_odometry(probe):
         assert "bump on the border x_min" in planner.output()
     finally:
         planner.stop()
+
+
+def test_a_repeated_bump_goes_in_grown(probe):
+    """With `repeat_growth_m` the same contact twice: the second ellipse, in cells the grid
+    already has, goes in with its footprint grown, and the sensed area gets larger."""
+    ns = "/repeating"
+    planner = NodeProcess(ROS2, "run", "ubot5_planner", "planner_node", "--ros-args",
+                          "-r", f"__ns:={ns}", "-p", "size_x_m:=4.0", "-p", "size_y_m:=4.0",
+                          "-p", "resolution_m:=0.05", "-p", "origin_x_m:=-1.0",
+                          "-p", "origin_y_m:=-2.0", "-p", f"goal_x_m:={GOAL[0]}",
+                          "-p", f"goal_y_m:={GOAL[1]}", "-p", "repeat_growth_m:=0.1",
+                          log_name="planner_repeating")
+    try:
+        probe.subscribe(OccupancyGrid, f"{ns}/planner/grid", qos=LATCHED)
+        probe.wait_for(f"{ns}/planner/grid", timeout_s=30.0)
+        odom_pub = probe.publisher(Odometry, f"{ns}/odom", 10)
+        event_pub = probe.publisher(ContactEvent, f"{ns}/contact_events", RELIABLE)
+        odom = Odometry()
+        odom.header.frame_id = "odom"
+        odom.pose.pose.orientation.w = 1.0  # at the origin, facing +x
+        for _ in range(10):
+            odom.header.stamp = probe.node.get_clock().now().to_msg()
+            odom_pub.publish(odom)
+            time.sleep(0.1)
+        sensed = []
+        for _ in range(2):
+            probe.clear(f"{ns}/planner/grid")
+            event_pub.publish(_contact(probe, (-1.0, 0.0)))  # a wall ahead pushing back
+            grid = _grid(probe.wait_for(f"{ns}/planner/grid", timeout_s=10.0)[-1])
+            sensed.append(int(np.count_nonzero(grid == 70)))
+        # the grown ring: 0.1 m more footprint radius round a 0.52 m x 0.27 m ellipse
+        assert sensed[0] > 0 and sensed[1] > 1.3 * sensed[0]
+        assert "a repeat: footprint grown" in planner.output()
+    finally:
+        planner.stop()
