@@ -212,18 +212,24 @@ def _contact(probe, normal_base, stamp=None) -> ContactEvent:
     return event
 
 
+def _namespaced_planner(ns: str, parameter: str) -> NodeProcess:
+    """A planner node in `ns` on the 4 m x 4 m test grid with GOAL, and one more
+    `name:=value` parameter."""
+    return NodeProcess(ROS2, "run", "ubot5_planner", "planner_node", "--ros-args",
+                       "-r", f"__ns:={ns}", "-p", "size_x_m:=4.0", "-p", "size_y_m:=4.0",
+                       "-p", "resolution_m:=0.05", "-p", "origin_x_m:=-1.0",
+                       "-p", "origin_y_m:=-2.0", "-p", f"goal_x_m:={GOAL[0]}",
+                       "-p", f"goal_y_m:={GOAL[1]}", "-p", parameter,
+                       log_name=f"planner_{ns.strip('/')}")
+
+
 def test_a_bump_on_the_border_corrects_the_odometry(probe):
     """The robot at (-0.6, 0) m by odometry, facing -x, bumps the x_min border (its face at
     -1.0 + 0.025 m): the contact at -0.79 m by odometry says the odometry is 0.185 m off."""
     from geometry_msgs.msg import TransformStamped
 
     ns = "/localizing"
-    planner = NodeProcess(ROS2, "run", "ubot5_planner", "planner_node", "--ros-args",
-                          "-r", f"__ns:={ns}", "-p", "size_x_m:=4.0", "-p", "size_y_m:=4.0",
-                          "-p", "resolution_m:=0.05", "-p", "origin_x_m:=-1.0",
-                          "-p", "origin_y_m:=-2.0", "-p", f"goal_x_m:={GOAL[0]}",
-                          "-p", f"goal_y_m:={GOAL[1]}", "-p", "border_localization:=true",
-                          log_name="planner_localizing")
+    planner = _namespaced_planner(ns, "border_localization:=true")
     try:
         for msg_type, topic, qos in ((TransformStamped, "map_to_odom", LATCHED),
                                      (OccupancyGrid, "grid", LATCHED),
@@ -279,12 +285,7 @@ def test_a_repeated_bump_goes_in_grown(probe):
     """With `repeat_growth_m` the same contact twice: the second ellipse, in cells the grid
     already has, goes in with its footprint grown, and the sensed area gets larger."""
     ns = "/repeating"
-    planner = NodeProcess(ROS2, "run", "ubot5_planner", "planner_node", "--ros-args",
-                          "-r", f"__ns:={ns}", "-p", "size_x_m:=4.0", "-p", "size_y_m:=4.0",
-                          "-p", "resolution_m:=0.05", "-p", "origin_x_m:=-1.0",
-                          "-p", "origin_y_m:=-2.0", "-p", f"goal_x_m:={GOAL[0]}",
-                          "-p", f"goal_y_m:={GOAL[1]}", "-p", "repeat_growth_m:=0.1",
-                          log_name="planner_repeating")
+    planner = _namespaced_planner(ns, "repeat_growth_m:=0.1")
     try:
         probe.subscribe(OccupancyGrid, f"{ns}/planner/grid", qos=LATCHED)
         probe.wait_for(f"{ns}/planner/grid", timeout_s=30.0)
