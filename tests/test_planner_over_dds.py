@@ -21,6 +21,7 @@ from sensor_msgs.msg import Image
 from std_srvs.srv import Trigger
 from ubot5_interfaces.msg import ContactEvent, NavigatorStatus
 from ubot5_interfaces.srv import ConfigureGrid, SetGoals, SetStart
+from ubot5_planner.occupancy_grid import OCCUPANCY_SENSED
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -212,6 +213,14 @@ def _contact(probe, normal_base, stamp=None) -> ContactEvent:
     return event
 
 
+def _publish_for_a_second(probe, odom_pub, odom: Odometry) -> None:
+    """`odom` at 10 Hz for 1 s, stamped now: the planner's pose history."""
+    for _ in range(10):
+        odom.header.stamp = probe.node.get_clock().now().to_msg()
+        odom_pub.publish(odom)
+        time.sleep(0.1)
+
+
 def _namespaced_planner(ns: str, parameter: str) -> NodeProcess:
     """A planner node in `ns` on the 4 m x 4 m test grid with GOAL, and one more
     `name:=value` parameter."""
@@ -245,10 +254,7 @@ def test_a_bump_on_the_border_corrects_the_odometry(probe):
         odom.header.frame_id = "odom"
         odom.pose.pose.position.x = -0.6
         odom.pose.pose.orientation.z, odom.pose.pose.orientation.w = 1.0, 0.0  # yaw = pi
-        for _ in range(10):
-            odom.header.stamp = probe.node.get_clock().now().to_msg()
-            odom_pub.publish(odom)
-            time.sleep(0.1)
+        _publish_for_a_second(probe, odom_pub, odom)
         probe.clear(f"{ns}/planner/map_to_odom")
         probe.clear(f"{ns}/planner/goals")
         event_pub.publish(_contact(probe, (-1.0, 0.0)))  # +x in the map: the border's normal
@@ -294,16 +300,13 @@ def test_a_repeated_bump_goes_in_grown(probe):
         odom = Odometry()
         odom.header.frame_id = "odom"
         odom.pose.pose.orientation.w = 1.0  # at the origin, facing +x
-        for _ in range(10):
-            odom.header.stamp = probe.node.get_clock().now().to_msg()
-            odom_pub.publish(odom)
-            time.sleep(0.1)
+        _publish_for_a_second(probe, odom_pub, odom)
         sensed = []
         for _ in range(2):
             probe.clear(f"{ns}/planner/grid")
             event_pub.publish(_contact(probe, (-1.0, 0.0)))  # a wall ahead pushing back
             grid = _grid(probe.wait_for(f"{ns}/planner/grid", timeout_s=10.0)[-1])
-            sensed.append(int(np.count_nonzero(grid == 70)))
+            sensed.append(int(np.count_nonzero(grid == OCCUPANCY_SENSED)))
         # the grown ring: 0.1 m more footprint radius round a 0.52 m x 0.27 m ellipse
         assert sensed[0] > 0 and sensed[1] > 1.3 * sensed[0]
         assert "a repeat: footprint grown" in planner.output()

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -34,6 +35,15 @@ from ubot5_planner.occupancy_grid import FREE, SENSED, GridError, GridGeometry, 
 from ubot5_planner.potential_field import NoPathError, PotentialField
 
 REPEAT_NEW_FRACTION = 0.1  # a bump whose ellipse adds fewer of its cells is a repeat
+
+
+class Bump(NamedTuple):
+    """A contact as inserted: point (x, y) [m] and planar normal in the grid frame, and the
+    footprint radius its repeat growth added [m]."""
+
+    point_m: tuple[float, float]
+    normal: tuple[float, float]
+    growth_m: float = 0.0
 
 
 @dataclass
@@ -75,8 +85,7 @@ class HarmonicPlanner:
         self._field: PotentialField | None = None
         self._factors = FactorCache()  # re-solves after a bump re-factor only what changed
         self.last_solve_s = 0.0
-        self.bumps: list[tuple[tuple[float, float], tuple[float, float]]] = []
-        self._growths_m: list[float] = []  # per bump: the footprint radius it added [m]
+        self.bumps: list[Bump] = []
 
     @property
     def geometry(self) -> GridGeometry:
@@ -88,7 +97,6 @@ class HarmonicPlanner:
         old = self.grid
         self.grid = OccupancyGrid(geometry)
         self.bumps.clear()
-        self._growths_m.clear()
         self._field = None
         self._factors.clear()
         dropped = []
@@ -123,7 +131,6 @@ class HarmonicPlanner:
         """Forget sensed obstacles (start and goals stay)."""
         self.grid.clear_sensed()
         self.bumps.clear()
-        self._growths_m.clear()
         self._field = None
 
     def insert_obstacle(self, point_m, normal) -> int:
@@ -136,21 +143,21 @@ class HarmonicPlanner:
                 self.sizing.footprint_radius_m + growth_m, self.sizing.patch_half_length_m))
             self.bump_growths += 1
         added = self.grid.add_sensed_obstacle(mask)
-        self.bumps.append(((float(point_m[0]), float(point_m[1])),
-                           (float(normal[0]), float(normal[1]))))
-        self._growths_m.append(growth_m)
+        self.bumps.append(Bump((float(point_m[0]), float(point_m[1])),
+                               (float(normal[0]), float(normal[1])), growth_m))
         self._field = None
         return added
 
     def _repeat_growth_m(self, point_m, mask: np.ndarray) -> float:
         """The footprint radius [m] a bump with this ellipse adds: 0 unless it repeats."""
+        if self.repeat_growth_m <= 0:
+            return 0.0
         cells = np.count_nonzero(mask)
-        if self.repeat_growth_m <= 0 or cells == 0:
+        if cells == 0 or (np.count_nonzero(mask & (self.grid.labels == FREE))
+                          >= REPEAT_NEW_FRACTION * cells):
             return 0.0
-        if np.count_nonzero(mask & (self.grid.labels == FREE)) >= REPEAT_NEW_FRACTION * cells:
-            return 0.0
-        near = [g for (p, _), g in zip(self.bumps, self._growths_m)
-                if math.hypot(p[0] - point_m[0], p[1] - point_m[1])
+        near = [b.growth_m for b in self.bumps
+                if math.hypot(b.point_m[0] - point_m[0], b.point_m[1] - point_m[1])
                 <= self.sizing.footprint_radius_m]
         return min(max(near, default=0.0) + self.repeat_growth_m, self.repeat_growth_max_m)
 
@@ -203,7 +210,7 @@ class HarmonicPlanner:
             return 0
         sensed_before = np.count_nonzero(self.grid.labels == SENSED)
         self.grid.clear_sensed()
-        for point, normal in self.bumps:
+        for point, normal, _ in self.bumps:
             self.grid.add_sensed_obstacle(
                 ellipse_mask(self.geometry, point, normal, self.no_path_sizing))
         freed = int(sensed_before - np.count_nonzero(self.grid.labels == SENSED))
