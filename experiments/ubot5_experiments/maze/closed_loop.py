@@ -128,6 +128,7 @@ class TrialResult:
     touch_episodes: list = field(default_factory=list)  # end-effector contacts >= 3 N
     turn_stalls: int = 0  # turns in place that got nowhere (NavigatorConfig.turn_stall_s)
     side_touches: int = 0  # side guards begun (NavigatorConfig.side_touch_force_n)
+    side_slides: int = 0  # side pushes read as a slide's friction (side_touch_slide_window_s)
     side_touch_log: list = field(default_factory=list)  # when, which arm, force [N], where
     bump_shrinks: int = 0  # no paths answered by shortening the bumps (HarmonicPlanner.plan)
     bump_growths: int = 0  # repeated bumps put in grown (HarmonicPlanner, repeat_growth_m)
@@ -475,6 +476,7 @@ def run_trial(seed: int, settings: TrialSettings | None = None, progress=None) -
             time_s=sim.time_s - t0, driven_m=driven, shortest_m=shortest_path_m(maze),
             bumps=navigator.stats.bumps, turn_stalls=navigator.stats.turn_stalls,
             side_touches=navigator.stats.side_touches, side_touch_log=side_touch_log,
+            side_slides=navigator.stats.side_slides,
             bump_shrinks=planner.bump_shrinks,
             bump_growths=planner.bump_growths,
             border_corrections=len(localizer.corrections),

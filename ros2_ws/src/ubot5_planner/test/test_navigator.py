@@ -861,3 +861,41 @@ def test_a_side_guard_drives_on_instead_of_turning_in_place_toward_that_side():
 def test_a_side_guard_needs_a_clearance():
     with pytest.raises(NavigatorError):
         NavigatorConfig(side_touch_force_n=2.5, side_touch_clear_m=0.0)
+
+
+def _side_push_while_sliding(slide_window_s, slide_y_m_s, force_n):
+    """The left sphere sensing `force_n` (x, y) [N] from 1 s to 1.6 s while its centre moves
+    sideways at `slide_y_m_s` [m/s], the streamline 0.3 rad to the left: the navigator."""
+    nav = Navigator(_FixedHeading(0.3), NavigatorConfig(
+        side_touch_force_n=2.5, side_touch_slide_window_s=slide_window_s))
+    robot = Kinematic()
+    nav.start(0.0, robot.pose)
+
+    def sense(t, robot, nav):
+        centre = np.array(SPHERE_CENTRE_M[1.0]) + [0.0, slide_y_m_s * (t - 0.5), 0.0]
+        touching = 1.0 <= t < 1.6
+        nav.on_sensed_force("left", t, [*force_n, 0.0] if touching else [0.0, 0.0, 0.0],
+                            centre)
+
+    _run(nav, robot, 4.0, on_step=sense)
+    return nav
+
+
+def test_friction_of_a_sphere_swept_outward_along_a_wall_ahead_is_no_side_push():
+    """A wall ahead (2.6 N along -x) and the friction of the sphere sliding outward along it
+    at 0.04 m/s (3.0 N toward the centre line, mu 1.15 with the lag): read across the slide
+    the force has no inward part, so no guard; the same force as sensed begins one."""
+    nav = _side_push_while_sliding(0.5, 0.04, (-2.6, -3.0))
+    assert nav.stats.side_touches == 0 and nav.stats.side_slides == 1
+    nav = _side_push_while_sliding(0.0, 0.04, (-2.6, -3.0))
+    assert nav.stats.side_touches == 1 and nav.stats.side_slides == 0
+
+
+@pytest.mark.parametrize("slide_y_m_s, why", [
+    (0.0, "held where it is: a wall end beside the sphere"),
+    (0.04, "pushing outward into what presses it inward: no slide along it"),
+])
+def test_a_side_push_on_a_sphere_that_does_not_slide_along_it_still_guards(slide_y_m_s, why):
+    nav = _side_push_while_sliding(0.5, slide_y_m_s, (0.5, -3.0))
+    assert nav.stats.side_touches == 1, why
+    assert nav.stats.side_slides == 0

@@ -50,6 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from ubot5_force.contact_detector import END_EFFECTOR_RADIUS_M
+from ubot5_force.sliding_contact import SlidingContactConfig, SlidingNormal
 
 from ubot5_planner.border_localizer import BorderLocalizer, BorderLocalizerConfig, LocalizerError
 from ubot5_planner.bump_obstacles import BumpError, contact_in_grid_frame
@@ -94,6 +95,12 @@ class NavigatorConfig:
     # (0: off; needs on_sensed_force)
     side_touch_force_n: float = 0.0
     side_touch_clear_m: float = 0.45
+    # ... taking, of a sphere that slid along what it touches over this window, only the
+    # force's part along the sliding-contact normal (ubot5_force.sliding_contact): friction
+    # of a sphere swept outward along a wall ahead points toward the centre line too, and
+    # read as a side push it held the turn away from that wall (README issue 6, maze 2)
+    # (0: the force as sensed)
+    side_touch_slide_window_s: float = 0.0
     driven_ahead_m: float = 0.4  # the way ahead: this far along the heading ...
     driven_tolerance_m: float = 0.1  # ... each point this close to the path driven so far
     turn_gain_per_s: float = 1.5
@@ -201,6 +208,7 @@ class NavigatorStats:
     inserted_contacts: int = 0
     turn_stalls: int = 0  # turns in place that got nowhere (see NavigatorConfig.turn_stall_s)
     side_touches: int = 0  # side guards begun (see NavigatorConfig.side_touch_force_n)
+    side_slides: int = 0  # side pushes read as a slide's friction instead (no guard)
 
 
 class PlannerGuide:
@@ -308,6 +316,8 @@ class Navigator:
         self._turn_progress: tuple[float, float] | None = None  # (yaw [rad], since [s])
         # side (+1 left, -1 right) -> forward travel left before turns toward it are free [m]
         self._side_guards: dict[float, float] = {}
+        self._side_slides: dict[str, SlidingNormal] = {}  # per arm (side_touch_slide_window_s)
+        self._sliding_arms: set[str] = set()  # ... whose side push is a slide's friction now
 
     # -- commands ----------------------------------------------------------------------------
     def start(self, now_s: float, pose) -> None:
@@ -488,7 +498,7 @@ class Navigator:
                 np.isfinite(f).all() and np.isfinite(centre).all() and math.isfinite(stamp_s)):
             raise NavigatorError("sensed force: need a finite 3-vector force, centre and stamp")
         if c.side_touch_force_n > 0:
-            self._side_touch(f, centre)
+            self._side_touch(arm, stamp_s, f, centre)
         if c.stall_attribution_n <= 0:
             return
         window = self._sensed.setdefault(arm, deque())
@@ -496,21 +506,52 @@ class Navigator:
         while window[0][0] < stamp_s - c.drive_stall_s - 1.0:
             window.popleft()
 
-    def _side_touch(self, force_n: np.ndarray, centre_m: np.ndarray) -> None:
+    def _side_touch(self, arm: str, stamp_s: float, force_n: np.ndarray,
+                    centre_m: np.ndarray) -> None:
         """A side guard (see `side_touch_force_n`) when the sphere at `centre_m` is pressed
         from its outer side while exploring."""
         c = self.config
+        horizontal = np.array([force_n[0], force_n[1], 0.0])
+        across = horizontal
+        if c.side_touch_slide_window_s > 0:
+            across = self._side_force_across_slide(arm, stamp_s, horizontal, centre_m)
         if self.state != "driving" or not self._exploring:
             return
         side = 1.0 if centre_m[1] >= 0 else -1.0
-        inward = -side * force_n[1]
-        if inward < c.side_touch_force_n or inward < abs(force_n[0]):
+        if not self._pressed_from_outside(side, across):
+            if self._pressed_from_outside(side, horizontal):
+                if arm not in self._sliding_arms:
+                    self._sliding_arms.add(arm)
+                    self.stats.side_slides += 1
+            else:
+                self._sliding_arms.discard(arm)
             return
+        self._sliding_arms.discard(arm)
         if side not in self._side_guards:
             self.stats.side_touches += 1
             self.message = (f"pressed from the {'left' if side > 0 else 'right'} side: no turn "
                             f"that way for {c.side_touch_clear_m:.2f} m")
         self._side_guards[side] = c.side_touch_clear_m
+
+    def _pressed_from_outside(self, side: float, force_n: np.ndarray) -> bool:
+        """The force's part toward the centre line (the sphere on `side`, +1 left) is at
+        least `side_touch_force_n` and its part along x."""
+        inward = -side * force_n[1]
+        return inward >= self.config.side_touch_force_n and inward >= abs(force_n[0])
+
+    def _side_force_across_slide(self, arm: str, stamp_s: float, force_n: np.ndarray,
+                                 centre_m: np.ndarray) -> np.ndarray:
+        """The horizontal force [N] (3,) less its part along the sphere's slide (see
+        `side_touch_slide_window_s`); as sensed when it did not slide."""
+        slide = self._side_slides.get(arm)
+        if slide is None:
+            slide = self._side_slides[arm] = SlidingNormal(
+                SlidingContactConfig(window_s=self.config.side_touch_slide_window_s))
+        slide.add(stamp_s, [centre_m[0], centre_m[1], 0.0])
+        if not force_n.any():
+            return force_n
+        normal, angle_rad = slide.normal(force_n)
+        return force_n if angle_rad == 0.0 else float(force_n @ normal) * normal
 
     def _clear_side_guards(self, step_along_m: float) -> None:
         """Forward travel [m] (negative: reversing, which leaves the guards) wears them off."""
