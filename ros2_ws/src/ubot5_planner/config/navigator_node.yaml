@@ -8,6 +8,7 @@ navigator_node:
     explore_min_turn_radius_m: 0.0  # ... and no tighter a curve there (0: off) [m]
     side_touch_force_n: 0.0   # a sphere pressed from outside this much: no turn that way (0: off) [N]
     side_touch_clear_m: 0.45  # ... for this much forward travel [m]
+    side_touch_slide_window_s: 0.0  # ... a sphere sliding over this window: the force across the slide (0: as sensed) [s]
     driven_ahead_m: 0.4           # the way ahead: this far along the heading ... [m]
     driven_tolerance_m: 0.1       # ... each point this close to the path driven [m]
     turn_gain_per_s: 1.5          # turn rate = gain x heading error [1/s]

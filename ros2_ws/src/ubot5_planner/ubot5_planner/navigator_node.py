@@ -103,6 +103,7 @@ class NavigatorNode(Node):
                 explore_min_turn_radius_m=p["explore_min_turn_radius_m"],
                 side_touch_force_n=p["side_touch_force_n"],
                 side_touch_clear_m=p["side_touch_clear_m"],
+                side_touch_slide_window_s=p["side_touch_slide_window_s"],
                 driven_tolerance_m=p["driven_tolerance_m"],
                 max_turn_rate_rad_s=p["max_turn_rate_rad_s"],
                 turn_in_place_rad=p["turn_in_place_rad"], resume_drive_rad=p["resume_drive_rad"],
@@ -206,6 +207,11 @@ class NavigatorNode(Node):
             "side_touch_clear_m": declare(
                 "side_touch_clear_m", d.side_touch_clear_m,
                 "see side_touch_force_n: the forward travel that ends it [m]", 0.01, 5.0),
+            "side_touch_slide_window_s": declare(
+                "side_touch_slide_window_s", d.side_touch_slide_window_s,
+                "see side_touch_force_n: a sphere that slid along what it touches over this "
+                "window counts only the force's part across the slide (friction of a wall "
+                "ahead is no side push; 0: the force as sensed) [s]", 0.0, 5.0),
             "driven_ahead_m": declare("driven_ahead_m", d.driven_ahead_m,
                                       "the way ahead checked against the path driven "
                                       "(0: always cruise) [m]", 0.0, 5.0),
