@@ -14,7 +14,7 @@ import time
 import numpy as np
 import pytest
 from conftest import ROOT, NodeProcess
-from geometry_msgs.msg import Point, PointStamped, PoseArray, Twist
+from geometry_msgs.msg import Point, PointStamped, Pose, PoseArray, PoseStamped, Twist
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
@@ -312,3 +312,125 @@ def test_a_repeated_bump_goes_in_grown(probe):
         assert "a repeat: footprint grown" in planner.output()
     finally:
         planner.stop()
+
+
+class SideTouchStandIn:
+    """For the side guard: a robot in `ns` that drives /cmd_vel's linear speed along +x but
+    keeps its yaw (the streamline, re-sent from its pose toward (5, 2) m, stays ~0.4 rad to
+    the left, so the navigator keeps turning left unless a guard holds it), and its left arm's
+    compliance state at 50 Hz: the sensed force and the sphere's sideways speed set by
+    `touch()`. Keeps (monotonic time [s], angular command [rad/s])."""
+
+    SPHERE_M = (0.22, 0.19, 0.32)  # the left sphere's centre, base_link [m]
+
+    def __init__(self, probe, ns: str):
+        from ubot5_interfaces.msg import ComplianceState
+
+        self.probe, self._state_type = probe, ComplianceState
+        self.x_m, self.linear_m_s = 0.0, 0.0
+        self.angular = []
+        self.sensed_n, self.slide_m_s, self.sphere_y_m = (0.0, 0.0), 0.0, self.SPHERE_M[1]
+        self.odom_pub = probe.publisher(Odometry, f"{ns}/odom", 10)
+        self.path_pub = probe.publisher(Path, f"{ns}/planner/path", RELIABLE)
+        self.state_pub = probe.publisher(ComplianceState, f"{ns}/left_arm/compliance_state",
+                                         10)
+        probe.node.create_subscription(Twist, f"{ns}/cmd_vel", self._on_cmd, RELIABLE)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, daemon=True)
+        self._thread.start()
+
+    def _on_cmd(self, msg):
+        self.linear_m_s = msg.linear.x
+        self.angular.append((time.monotonic(), msg.angular.z))
+
+    def touch(self, sensed_xy_n, slide_y_m_s):
+        """From now: the sensed force (x, y) [N], base frame, and the sphere's y speed [m/s]."""
+        self.sensed_n, self.slide_m_s = sensed_xy_n, slide_y_m_s
+
+    def turn_rates(self, since_s, until_s):
+        return [w for t, w in self.angular if since_s <= t < until_s]
+
+    def _loop(self):
+        dt, k = 0.02, 0
+        while not self._stop.is_set():
+            self.x_m += self.linear_m_s * dt
+            self.sphere_y_m += self.slide_m_s * dt
+            stamp = self.probe.node.get_clock().now().to_msg()
+            odom = Odometry()
+            odom.header.stamp, odom.header.frame_id = stamp, "odom"
+            odom.pose.pose.position.x, odom.pose.pose.orientation.w = self.x_m, 1.0
+            self.odom_pub.publish(odom)
+            state = self._state_type(arm="left", mode="compliant", inputs_fresh=True)
+            state.header.stamp, state.header.frame_id = stamp, "base_link"
+            state.endpoint_position = Point(x=self.SPHERE_M[0], y=self.sphere_y_m,
+                                            z=self.SPHERE_M[2])
+            # the navigator reads the sensed force as minus the spring force
+            state.spring_force_n.x, state.spring_force_n.y = (-self.sensed_n[0],
+                                                              -self.sensed_n[1])
+            self.state_pub.publish(state)
+            if k % 10 == 0:
+                path = Path()
+                path.header.stamp, path.header.frame_id = stamp, "odom"
+                for s in np.linspace(0.0, 1.0, 30):
+                    pose = PoseStamped()
+                    pose.pose.position.x = self.x_m + s * (5.0 - self.x_m)
+                    pose.pose.position.y = s * 2.0
+                    path.poses.append(pose)
+                self.path_pub.publish(path)
+            k += 1
+            time.sleep(dt)
+
+    def close(self):
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+
+
+def test_the_side_guard_holds_a_turn_for_a_side_push_not_for_a_slides_friction(probe):
+    """The navigator node with `side_touch_force_n` 2.5 N and `side_touch_slide_window_s`
+    0.5 s, turning left while exploring: the left sphere sliding outward at 0.04 m/s with a
+    wall ahead's force and its friction (-2.6, -3.0) N leaves the turn alone; the same sphere
+    held where it is and pressed inward (-0.5, -3.0) N holds it (drives straight on)."""
+    ns = "/side_guard"
+    navigator = NodeProcess(ROS2, "run", "ubot5_planner", "navigator_node", "--ros-args",
+                            "-r", f"__ns:={ns}", "-p", "use_compliance:=false",
+                            "-p", "side_touch_force_n:=2.5",
+                            "-p", "side_touch_slide_window_s:=0.5", log_name="navigator_side")
+    robot = SideTouchStandIn(probe, ns)
+    goals_pub = probe.publisher(PoseArray, f"{ns}/planner/goals", LATCHED)
+    try:
+        goals = PoseArray()
+        goals.header.frame_id = "odom"
+        goals.poses.append(Pose(position=Point(x=5.0, y=2.0)))
+        goals_pub.publish(goals)
+        time.sleep(1.0)
+        start = probe.call(Trigger, f"{ns}/navigator/start", Trigger.Request(),
+                           timeout_s=30.0)
+        assert start.success, start.message + navigator.output()[-2000:]
+        deadline = time.monotonic() + 15.0
+        while time.monotonic() < deadline and not any(
+                w > 0.1 for w in robot.turn_rates(time.monotonic() - 0.5, math.inf)):
+            time.sleep(0.1)
+        assert any(w > 0.1 for w in robot.turn_rates(0.0, math.inf)), \
+            "not turning left: " + navigator.output()[-2000:]
+
+        robot.touch((0.0, 0.0), 0.04)  # the sphere moving outward before it touches
+        time.sleep(0.6)
+        robot.touch((-2.6, -3.0), 0.04)
+        sliding = time.monotonic()
+        time.sleep(1.0)
+        robot.touch((0.0, 0.0), 0.0)
+        time.sleep(1.0)
+        rates = robot.turn_rates(sliding + 0.2, sliding + 2.0)
+        assert rates and min(rates) > 0.1, (rates, navigator.output()[-2000:])
+
+        robot.touch((-0.5, -3.0), 0.0)
+        pressed = time.monotonic()
+        time.sleep(1.0)
+        robot.touch((0.0, 0.0), 0.0)
+        time.sleep(2.0)
+        rates = robot.turn_rates(pressed + 0.5, pressed + 3.0)
+        assert rates and max(abs(w) for w in rates) < 1e-6, (rates, navigator.output()[-2000:])
+        assert navigator.alive()
+    finally:
+        robot.close()
+        navigator.stop()
