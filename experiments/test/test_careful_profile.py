@@ -24,6 +24,10 @@ def test_the_overlay_turns_the_sweep_on_and_slows_exploring():
     out = careful_profile.load_overrides(OVERLAY)
     assert ArmSweepConfig(**out["sweep"]).enabled
     assert out["navigator"]["explore_speed_m_s"] < 0.045  # the default's exploring speed
+    # the side guard with the slide test (a guard alone took a wall ahead's friction for a
+    # side push)
+    assert out["navigator"]["side_touch_force_n"] > 0
+    assert out["navigator"]["side_touch_slide_window_s"] > 0
     assert set(out["compliance"]) == {"null_space_stiffness_nm_per_rad"}
     assert set(out["trial_setting"]) == {"contact_on_threshold_n", "border_localization",
                                          "contact_sliding_window_s"}

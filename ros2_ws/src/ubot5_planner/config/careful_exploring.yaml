@@ -1,9 +1,10 @@
 # Careful exploring: an overlay for the maze's node graph that tries to meet walls with the
 # end-effector spheres only (README, maze: "Careful exploring": over the 20 mazes 18 / 20
-# arrived within 3600 s, median path ratio 1.76, 2 body contacts at one wall end). The arms sweep across the body front while the
-# way ahead is new, and the robot creeps there so that each sweep comes back before the body
-# has advanced by the sphere's lead over the forearm, on curves wide enough that the arms'
-# sides stay in the strip the spheres swept. Crossings take ~7x longer.
+# arrived within 3600 s, median path ratio 1.61, no body contact, mean peak force 7.9 N).
+# The arms sweep across the body front while the way ahead is new, and the robot creeps
+# there so that each sweep comes back before the body has advanced by the sphere's lead over
+# the forearm, on curves wide enough that the arms' sides stay in the strip the spheres
+# swept. Crossings take ~7x longer.
 # Pass it after each node's own file:
 #   ros2 run ubot5_planner navigator_node --ros-args --params-file <navigator_node.yaml>
 #       --params-file <this file>    (the same for the two other nodes below)
@@ -17,6 +18,10 @@ navigator_node:
     sweep_period_s: 8.64      # sideways 0.04 m/s (2 x 0.15 m / (8.64 - 1) s) [s]
     sweep_reversal_s: 1.0     # at constant speed across, reversing in 1 s [s]
     sweep_ahead_x_m: 0.22     # sphere centres ahead of base_link while sweeping [m]
+    side_touch_force_n: 2.5   # a sphere pressed from its outer side (the free sweep reads
+                              # <= 1 N there): no turn toward that side for 0.45 m [N]
+    side_touch_slide_window_s: 0.5  # ... but a sphere sliding along what it touches counts
+                                    # the force across the slide: friction is no side push [s]
 compliance_controller_node:
   ros__parameters:
     null_space_stiffness_nm_per_rad: 1.0  # the elbow holds its posture while sweeping [N m/rad]
