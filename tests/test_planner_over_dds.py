@@ -347,6 +347,16 @@ class SideTouchStandIn:
         """From now: the sensed force (x, y) [N], base frame, and the sphere's y speed [m/s]."""
         self.sensed_n, self.slide_m_s = sensed_xy_n, slide_y_m_s
 
+    def press(self, sensed_xy_n, slide_y_m_s, seconds, settle_s) -> float:
+        """`touch()` for `seconds` [s], then no force and no slide for `settle_s` [s]; the
+        monotonic time it began [s]."""
+        self.touch(sensed_xy_n, slide_y_m_s)
+        began = time.monotonic()
+        time.sleep(seconds)
+        self.touch((0.0, 0.0), 0.0)
+        time.sleep(settle_s)
+        return began
+
     def turn_rates(self, since_s, until_s):
         return [w for t, w in self.angular if since_s <= t < until_s]
 
@@ -415,19 +425,11 @@ def test_the_side_guard_holds_a_turn_for_a_side_push_not_for_a_slides_friction(p
 
         robot.touch((0.0, 0.0), 0.04)  # the sphere moving outward before it touches
         time.sleep(0.6)
-        robot.touch((-2.6, -3.0), 0.04)
-        sliding = time.monotonic()
-        time.sleep(1.0)
-        robot.touch((0.0, 0.0), 0.0)
-        time.sleep(1.0)
+        sliding = robot.press((-2.6, -3.0), 0.04, seconds=1.0, settle_s=1.0)
         rates = robot.turn_rates(sliding + 0.2, sliding + 2.0)
         assert rates and min(rates) > 0.1, (rates, navigator.output()[-2000:])
 
-        robot.touch((-0.5, -3.0), 0.0)
-        pressed = time.monotonic()
-        time.sleep(1.0)
-        robot.touch((0.0, 0.0), 0.0)
-        time.sleep(2.0)
+        pressed = robot.press((-0.5, -3.0), 0.0, seconds=1.0, settle_s=2.0)
         rates = robot.turn_rates(pressed + 0.5, pressed + 3.0)
         assert rates and max(abs(w) for w in rates) < 1e-6, (rates, navigator.output()[-2000:])
         assert navigator.alive()
