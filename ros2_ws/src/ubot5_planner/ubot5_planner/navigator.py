@@ -13,11 +13,12 @@ at `explore_turn_rate_rad_s` where the way is new (the end-effectors, 0.24 m fro
 centre, sweep into unknown walls too), and there to a curve no tighter than
 `explore_min_turn_radius_m` (off by default), and not toward a side whose sphere was pressed
 from outside for `side_touch_clear_m` of travel (`side_touch_force_n`, off by default: a wall
-end beside the arm, under the contact threshold); ramps the speed references linearly. On a
-bump (a contact event from a compliant end-effector) it stops (braking at `bump_decel_m_s2`) and
-backs up by odometry along the path it drove forward before the bump, less the stretches
-earlier back-ups reversed along (the rear steered onto it, gain
-`backup_turn_gain_per_s`, at most `backup_max_turn_rate_rad_s`, turning in place where the
+end beside the arm, under the contact threshold; a sphere sliding along what it touches
+counts only the force across its slide, `side_touch_slide_window_s`); ramps the speed
+references linearly. On a bump (a contact event from a compliant end-effector) it stops
+(braking at `bump_decel_m_s2`) and backs up by odometry along the path it drove forward
+before the bump, less the stretches earlier back-ups reversed along (the rear steered onto
+it, gain `backup_turn_gain_per_s`, at most `backup_max_turn_rate_rad_s`, turning in place where the
 path driven turned in place; 0 reverses straight; a turn in place blocked before it has
 reversed `backup_distance_m` reverses straight from there): nothing senses behind, and only
 where the body has been is known to be clear. It reverses `backup_distance_m` and on until
